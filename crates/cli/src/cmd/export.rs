@@ -1,0 +1,10 @@
+//! `dexgrasp export` (placeholder until its issue lands; it refuses to run rather than pretend).
+
+/// Arguments of `dexgrasp export`.
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+/// Runs the subcommand.
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("`dexgrasp export` is not available in this build yet")
+}

@@ -1,0 +1,10 @@
+//! `dexgrasp hand` (placeholder until its issue lands; it refuses to run rather than pretend).
+
+/// Arguments of `dexgrasp hand`.
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+/// Runs the subcommand.
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("`dexgrasp hand` is not available in this build yet")
+}

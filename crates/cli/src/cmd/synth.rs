@@ -1,0 +1,10 @@
+//! `dexgrasp synth` (placeholder until its issue lands; it refuses to run rather than pretend).
+
+/// Arguments of `dexgrasp synth`.
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+/// Runs the subcommand.
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("`dexgrasp synth` is not available in this build yet")
+}
