@@ -1,1 +1,69 @@
-//! (crate under construction)
+//! The engine's job functions, their payloads and the DAG they form.
+//!
+//! A job is a kind ([`JobKind`]), a JSON payload (the kind's input type) and the artifacts the
+//! payload names. [`run_job`] is the one entry point workers and local runs share: it is pure —
+//! the same payload and artifact bytes give byte-identical output, whatever the thread count.
+//! [`expand`] turns a finished job into what the coordinator commits with it: grasp rows,
+//! yields, the object's findings and follow-up jobs (the DAG prepare → synthesis shards →
+//! validation of each shard). [`local::run_to_completion`] drives the same two functions in one
+//! process, which is what the engine's results are compared against.
+//!
+//! This crate knows nothing of gRPC or SQL: inputs are values and bytes, outputs are values and
+//! bytes.
+
+mod artifact;
+pub mod echo;
+mod error;
+mod expand;
+mod kind;
+pub mod local;
+
+pub use artifact::{Artifact, ArtifactSet};
+pub use error::JobError;
+pub use expand::{expand, Effects, FollowUp, ObjectFindings, PartFindings, ShardYield};
+pub use kind::JobKind;
+
+/// What a job function returns: its output as JSON (the kind's output type) and the artifacts
+/// the output names by digest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobOutput {
+    /// The kind's output type, serialised.
+    pub result: serde_json::Value,
+    /// New artifacts named by `result`.
+    pub artifacts: Vec<Artifact>,
+}
+
+/// Digests of the artifacts a job needs before it can run (the worker fetches and caches them).
+pub fn required_artifacts(
+    kind: JobKind,
+    payload: &serde_json::Value,
+) -> Result<Vec<String>, JobError> {
+    match kind {
+        JobKind::Echo => Ok(echo::required_artifacts(&parse::<echo::EchoInput>(kind, payload)?)),
+    }
+}
+
+/// Runs one job: `payload` is the kind's input type as JSON, `artifacts` holds at least the
+/// digests [`required_artifacts`] names.
+pub fn run_job(
+    kind: JobKind,
+    payload: &serde_json::Value,
+    artifacts: &ArtifactSet,
+) -> Result<JobOutput, JobError> {
+    match kind {
+        JobKind::Echo => echo::run(&parse(kind, payload)?, artifacts),
+    }
+}
+
+/// Parses a payload or output as the given type; a mismatch is a non-retryable error, since the
+/// same bytes will never parse on a second try.
+pub(crate) fn parse<T: serde::de::DeserializeOwned>(
+    kind: JobKind,
+    value: &serde_json::Value,
+) -> Result<T, JobError> {
+    T::deserialize(value).map_err(|e| {
+        JobError::permanent(format!(
+            "malformed `{kind}` payload: {e} (hint: the payload must match the pipeline version of the worker)"
+        ))
+    })
+}

@@ -1,0 +1,101 @@
+//! What a finished job means for the engine: the rows and follow-up jobs committed with it.
+
+use std::collections::BTreeMap;
+
+use dexgrasp_format::GraspRecord;
+
+use crate::{echo, parse, JobError, JobKind};
+
+/// A job to enqueue after another completed (DAG expansion).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FollowUp {
+    /// Kind.
+    pub kind: JobKind,
+    /// Unique per logical job, so that expanding the same completion twice creates nothing new.
+    pub dedupe_key: String,
+    /// Input, the kind's input type as JSON.
+    pub payload: serde_json::Value,
+}
+
+/// Validation counts of one shard for one part and style.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct ShardYield {
+    /// Part name.
+    pub part: String,
+    /// Style (`wrap`, `pinch`).
+    pub style: String,
+    /// Candidates validated.
+    pub candidates: u64,
+    /// Candidates kept.
+    pub valid: u64,
+    /// Candidates rejected, by reason code.
+    pub rejections: BTreeMap<String, u64>,
+}
+
+/// A part as the prepare job found it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartFindings {
+    /// Name.
+    pub name: String,
+    /// Category (DexVLG's rules), e.g. `handle`.
+    pub category: String,
+    /// Oriented bounding box in the normalised object frame, metres, as JSON.
+    pub obb: Option<serde_json::Value>,
+    /// Anything else worth keeping.
+    pub info: serde_json::Value,
+}
+
+/// What preparing an object found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectFindings {
+    /// Digest of the prepared-object artifact.
+    pub prepared: Option<String>,
+    /// Normalising transform (`dexgrasp_format::ObjectTransform`) as JSON.
+    pub transform: Option<serde_json::Value>,
+    /// Object category, when the job determined one.
+    pub category: Option<String>,
+    /// Summary (convex piece count, …).
+    pub info: serde_json::Value,
+    /// Parts.
+    pub parts: Vec<PartFindings>,
+}
+
+/// Everything a completion commits besides the job's state change.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Effects {
+    /// Small summary kept on the job row (bulky parts of the output removed).
+    pub summary: serde_json::Value,
+    /// Grasp rows to store.
+    pub grasps: Vec<GraspRecord>,
+    /// Validation counts to add to the running totals.
+    pub yields: Vec<ShardYield>,
+    /// Jobs to enqueue.
+    pub follow_ups: Vec<FollowUp>,
+    /// The prepare job's findings.
+    pub object: Option<ObjectFindings>,
+}
+
+impl Effects {
+    /// Effects with only a summary.
+    pub fn summary(summary: serde_json::Value) -> Self {
+        Self {
+            summary,
+            grasps: Vec::new(),
+            yields: Vec::new(),
+            follow_ups: Vec::new(),
+            object: None,
+        }
+    }
+}
+
+/// The effects of a job of `kind` with input `payload` that produced `result`. Pure: expanding
+/// the same completion twice gives the same follow-ups with the same dedupe keys.
+pub fn expand(
+    kind: JobKind,
+    payload: &serde_json::Value,
+    result: &serde_json::Value,
+) -> Result<Effects, JobError> {
+    match kind {
+        JobKind::Echo => echo::expand(&parse(kind, payload)?, parse(kind, result)?),
+    }
+}
