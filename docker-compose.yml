@@ -71,9 +71,12 @@ services:
       DEXGRASP_COORDINATOR: http://coordinator:50051
       DEXGRASP_WORKER_TOKEN: ${DEXGRASP_WORKER_TOKEN:?set DEXGRASP_WORKER_TOKEN in .env}
       DEXGRASP_CONCURRENCY: ${DEXGRASP_WORKER_CONCURRENCY:-2}
+      # Drain deadline after SIGTERM; stays below stop_grace_period.
+      DEXGRASP_GRACE_SECONDS: "90"
       DEXGRASP_LOG_FORMAT: json
       DEXGRASP_LOG: ${DEXGRASP_LOG:-info}
-    # Workers serve no HTTP; the image's health check targets the coordinator's port.
+    # Workers serve no HTTP (they are gRPC clients); the image's health check targets the
+    # coordinator's port, so it is disabled here. A dead worker's leases expire and are retried.
     healthcheck:
       disable: true
     # SIGTERM: stop leasing, finish held jobs, release the rest. Must exceed the drain deadline.

@@ -10,5 +10,7 @@ data:
   DEXGRASP_GRPC_LISTEN: "0.0.0.0:50051"
   DEXGRASP_COORDINATOR: "http://dexgrasp-coordinator:50051"
   DEXGRASP_CONCURRENCY: "2"
+  # Worker drain deadline after SIGTERM; below the worker pods' terminationGracePeriodSeconds.
+  DEXGRASP_GRACE_SECONDS: "90"
   DEXGRASP_LOG_FORMAT: "json"
   DEXGRASP_LOG: "info"

@@ -41,6 +41,11 @@ spec:
                 configMapKeyRef:
                   name: dexgrasp-config
                   key: DEXGRASP_CONCURRENCY
+            - name: DEXGRASP_GRACE_SECONDS
+              valueFrom:
+                configMapKeyRef:
+                  name: dexgrasp-config
+                  key: DEXGRASP_GRACE_SECONDS
             - name: DEXGRASP_LOG_FORMAT
               valueFrom:
                 configMapKeyRef:
@@ -62,6 +67,8 @@ spec:
               memory: 1Gi
             limits:
               memory: 4Gi
+          # No probes: the worker serves nothing (it is a gRPC client). A hung worker stops
+          # heartbeating, its leases expire and its jobs are retried elsewhere.
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true
