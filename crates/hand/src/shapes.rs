@@ -130,9 +130,11 @@ fn cylinder_cover(pose: &Isometry3<f64>, r: f64, h: f64, excess: f64) -> Vec<(Po
 
 /// Box: one layer of centres on the mid-plane normal to the thinnest axis, on a grid of
 /// `n_a × n_b` equal cells over the other two axes. Each sphere reaches its cell's corners:
-/// `R = sqrt(a² + b² + t²)` for cell half sizes `a`, `b` and box half thickness `t`; the
-/// outward excess is `R - min(a, b, t)`. The grid is the one with fewest cells meeting `excess`
-/// (or with least excess when none does).
+/// `R = sqrt(a² + b² + t²)` for cell half sizes `a`, `b` and box half thickness `t`. The grid
+/// is the smallest whose excess over the two large faces, `R - t`, meets `excess`. Beyond the
+/// narrow side faces the boundary spheres reach out further (`R - a`, at least about `0.4 t`
+/// however fine the grid): a single layer cannot do better there, and those faces are small
+/// and mostly buried in neighbouring shapes.
 fn cuboid_cover(
     pose: &Isometry3<f64>,
     half: &Vector3<f64>,
@@ -143,28 +145,20 @@ fn cuboid_cover(
     axes.sort_by(|&i, &j| half[i].total_cmp(&half[j]));
     let (thin, a_axis, b_axis) = (axes[0], axes[1], axes[2]);
     let t = half[thin];
-    let excess_of = |na: usize, nb: usize| {
+    let face_excess = |na: usize, nb: usize| {
         let a = half[a_axis] / na as f64;
         let b = half[b_axis] / nb as f64;
-        (a * a + b * b + t * t).sqrt() - a.min(b).min(t)
+        (a * a + b * b + t * t).sqrt() - t
     };
-    let mut best = (1usize, 1usize);
-    let mut best_ok = false;
+    let mut best = (MAX_SPHERES_PER_AXIS, MAX_SPHERES_PER_AXIS);
     for na in 1..=MAX_SPHERES_PER_AXIS {
         for nb in 1..=MAX_SPHERES_PER_AXIS {
-            let e = excess_of(na, nb);
-            let count = na * nb;
-            let best_count = best.0 * best.1;
-            let better = if e <= excess {
-                !best_ok
-                    || count < best_count
-                    || (count == best_count && e < excess_of(best.0, best.1))
-            } else {
-                !best_ok && e < excess_of(best.0, best.1)
-            };
-            if better {
+            let fits = face_excess(na, nb) <= excess;
+            let fewer = na * nb < best.0 * best.1
+                || (na * nb == best.0 * best.1
+                    && face_excess(na, nb) < face_excess(best.0, best.1));
+            if fits && fewer {
                 best = (na, nb);
-                best_ok = e <= excess;
             }
         }
     }
@@ -184,15 +178,16 @@ fn cuboid_cover(
     out
 }
 
-/// Convex hull: equal slabs along the hull's longest bounding-box axis, one centre per slab on
-/// the box's centre line. The radius is the exact distance to the farthest point of the hull
-/// inside the slab: the clipped hull is the convex hull of the points inside the slab and of the
-/// intersections of point-to-point segments with the slab planes (a superset of its vertices,
-/// all inside the hull by convexity).
+/// Convex hull: equal slabs along the hull's longest bounding-box axis, one sphere per slab,
+/// centred on the bounding box of the hull's part inside the slab, with the exact distance to
+/// that part's farthest point as radius. The clipped part is the convex hull of the points
+/// inside the slab and of the intersections of point-to-point segments with the slab planes (a
+/// superset of its vertices, all inside the hull by convexity). The slab width follows `excess`
+/// for the hull's smallest half-extent; a tapering end (a fingertip dome) is overestimated more,
+/// as [`crate::HandModel::sphere_cover_report`] shows.
 fn hull_cover(points: &[Point3<f64>], excess: f64) -> Vec<(Point3<f64>, f64)> {
     let (lo, hi) = bounds(points);
     let half = (hi - lo) / 2.0;
-    let center = Point3::from((lo.coords + hi.coords) / 2.0);
     let long = half.imax();
     let t = half.min();
     let half_slab_max = ((t + excess).powi(2) - t * t).sqrt();
@@ -203,13 +198,33 @@ fn hull_cover(points: &[Point3<f64>], excess: f64) -> Vec<(Point3<f64>, f64)> {
     (0..n)
         .map(|i| {
             let z0 = lo[long] + w * i as f64;
-            let z1 = z0 + w;
-            let mut c = center;
-            c[long] = (z0 + z1) / 2.0;
-            let radius = farthest_in_slab(points, long, z0, z1, &c);
+            let part = clipped_points(points, long, z0, z0 + w);
+            let (plo, phi) = bounds(&part);
+            let c = Point3::from((plo.coords + phi.coords) / 2.0);
+            let radius = part.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
             (c, radius)
         })
         .collect()
+}
+
+/// Points spanning the part of the convex hull of `points` with `z0 <= p[axis] <= z1`.
+fn clipped_points(points: &[Point3<f64>], axis: usize, z0: f64, z1: f64) -> Vec<Point3<f64>> {
+    let tol = 1e-12;
+    let mut out = Vec::new();
+    for (i, p) in points.iter().enumerate() {
+        if p[axis] >= z0 - tol && p[axis] <= z1 + tol {
+            out.push(*p);
+        }
+        for q in &points[i + 1..] {
+            for plane in [z0, z1] {
+                let (a, b) = (p[axis] - plane, q[axis] - plane);
+                if a * b < 0.0 {
+                    out.push(p + (q - p) * (a / (a - b)));
+                }
+            }
+        }
+    }
+    out
 }
 
 /// Axis-aligned bounds of a non-empty point set.
@@ -221,28 +236,6 @@ pub(crate) fn bounds(points: &[Point3<f64>]) -> (Point3<f64>, Point3<f64>) {
         hi = hi.sup(p);
     }
     (lo, hi)
-}
-
-/// Largest distance from `c` to the part of the convex hull of `points` with `z0 <= p[axis] <= z1`.
-fn farthest_in_slab(points: &[Point3<f64>], axis: usize, z0: f64, z1: f64, c: &Point3<f64>) -> f64 {
-    let mut best: f64 = 0.0;
-    let tol = 1e-12;
-    for (i, p) in points.iter().enumerate() {
-        if p[axis] >= z0 - tol && p[axis] <= z1 + tol {
-            best = best.max((p - c).norm());
-        }
-        for q in &points[i + 1..] {
-            for plane in [z0, z1] {
-                let (a, b) = (p[axis] - plane, q[axis] - plane);
-                if a * b < 0.0 {
-                    let s = a / (a - b);
-                    let x = p + (q - p) * s;
-                    best = best.max((x - c).norm());
-                }
-            }
-        }
-    }
-    best
 }
 
 /// The convex-hull points of a `slices` profile: per row `[z, half_width_x, y_min, y_max]`, the
