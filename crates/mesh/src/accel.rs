@@ -1,0 +1,143 @@
+//! Acceleration structures for the distance queries (parry BVHs), rebuilt after loading.
+//!
+//! The object's solid is the union of its closed shells (connected components of the collision
+//! surface). Its signed distance is the minimum over shells of each shell's signed distance
+//! (the CSG union rule): exact outside the object; inside, where shells overlap (e.g. a knob
+//! sunk into a lid) it is the depth in the deepest shell, a lower bound of the true depth, and
+//! the faces of one shell buried in another never give a false "outside". The sign of each shell
+//! comes from parry's angle-weighted pseudo-normal test, valid for closed oriented shells.
+
+use nalgebra::{Point3, Vector3};
+use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::query::{PointQuery, PointQueryWithLocation};
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+
+use crate::topology::shells;
+use crate::{ClosestPoint, RawMesh};
+
+/// One closed shell with its BVH and the map from its faces to the object's faces.
+#[derive(Debug)]
+struct Shell {
+    mesh: TriMesh,
+    aabb: Aabb,
+    faces: Vec<u32>,
+}
+
+/// Per-object query structures.
+#[derive(Debug)]
+pub(crate) struct Accel {
+    whole: Option<TriMesh>,
+    shells: Vec<Shell>,
+    parts: Vec<Option<(TriMesh, Vec<u32>)>>,
+}
+
+/// Builds a TriMesh of the given faces with a compact vertex buffer.
+fn sub_mesh(mesh: &RawMesh, faces: &[u32], flags: TriMeshFlags) -> Option<TriMesh> {
+    let mut remap = std::collections::HashMap::new();
+    let mut vertices = Vec::new();
+    let mut indices = Vec::with_capacity(faces.len());
+    for &f in faces {
+        let tri = mesh.faces[f as usize].map(|v| {
+            *remap.entry(v).or_insert_with(|| {
+                vertices.push(mesh.vertices[v as usize]);
+                (vertices.len() - 1) as u32
+            })
+        });
+        indices.push(tri);
+    }
+    TriMesh::with_flags(vertices, indices, flags).ok()
+}
+
+impl Accel {
+    pub(crate) fn build(mesh: &RawMesh) -> Accel {
+        let whole = TriMesh::new(mesh.vertices.clone(), mesh.faces.clone()).ok();
+        let shells = shells(mesh)
+            .into_iter()
+            .filter_map(|faces| {
+                let tm = sub_mesh(mesh, &faces, TriMeshFlags::ORIENTED)?;
+                let aabb = tm.local_aabb();
+                Some(Shell { mesh: tm, aabb, faces })
+            })
+            .collect();
+        let parts = (0..mesh.part_names.len())
+            .map(|p| {
+                let faces: Vec<u32> = mesh.part_faces(p).map(|f| f as u32).collect();
+                sub_mesh(mesh, &faces, TriMeshFlags::empty()).map(|tm| (tm, faces))
+            })
+            .collect();
+        Accel { whole, shells, parts }
+    }
+
+    fn face_normal(mesh: &RawMesh, f: usize) -> Vector3<f64> {
+        mesh.face_cross(f).try_normalize(0.0).unwrap_or_else(Vector3::z)
+    }
+
+    /// Signed distance (union of shells) with its witness point.
+    pub(crate) fn signed_closest(&self, mesh: &RawMesh, p: &Point3<f64>) -> ClosestPoint {
+        let mut best: Option<ClosestPoint> = None;
+        // Shells whose box contains p first: they are the only ones that can give a negative
+        // distance, and a negative best prunes every other shell.
+        let mut order: Vec<(f64, usize)> = self
+            .shells
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.aabb.distance_to_local_point(p, true), i))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for (box_dist, i) in order {
+            if let Some(b) = &best {
+                if box_dist > b.signed_distance.max(0.0) {
+                    break;
+                }
+            }
+            let shell = &self.shells[i];
+            let (proj, (tri, _)) = shell.mesh.project_local_point_and_get_location(p, false);
+            let dist = (p - proj.point).norm();
+            let signed = if proj.is_inside { -dist } else { dist };
+            if best.as_ref().is_none_or(|b| signed < b.signed_distance) {
+                let face = shell.faces[tri as usize] as usize;
+                best = Some(ClosestPoint {
+                    point: proj.point,
+                    normal: Self::face_normal(mesh, face),
+                    part: mesh.face_parts[face],
+                    signed_distance: signed,
+                });
+            }
+        }
+        best.unwrap_or(ClosestPoint {
+            point: *p,
+            normal: Vector3::z(),
+            part: 0,
+            signed_distance: f64::INFINITY,
+        })
+    }
+
+    /// Closest point on one part (unsigned distance in `signed_distance`).
+    pub(crate) fn closest_on_part(
+        &self,
+        mesh: &RawMesh,
+        p: &Point3<f64>,
+        part: usize,
+    ) -> Option<ClosestPoint> {
+        let (tm, faces) = self.parts.get(part)?.as_ref()?;
+        let (proj, (tri, _)) = tm.project_local_point_and_get_location(p, false);
+        let face = faces[tri as usize] as usize;
+        Some(ClosestPoint {
+            point: proj.point,
+            normal: Self::face_normal(mesh, face),
+            part: part as u32,
+            signed_distance: (p - proj.point).norm(),
+        })
+    }
+
+    /// Part of the face closest to `p` over the whole surface, and the unsigned distance.
+    pub(crate) fn nearest_face_part(&self, mesh: &RawMesh, p: &Point3<f64>) -> (u32, f64) {
+        match &self.whole {
+            Some(tm) => {
+                let (proj, (tri, _)) = tm.project_local_point_and_get_location(p, false);
+                (mesh.face_parts[tri as usize], (p - proj.point).norm())
+            }
+            None => (0, f64::INFINITY),
+        }
+    }
+}

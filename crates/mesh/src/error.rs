@@ -1,0 +1,150 @@
+//! The crate's error type: one variant per kind of bad input, each message with a hint.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while loading or preparing an object.
+///
+/// Bad input is always reported through one of these variants, never through a panic.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    /// The file does not exist.
+    #[error("{path}: no such file (hint: check the path; relative paths in a manifest are relative to the manifest)")]
+    NotFound {
+        /// The missing file.
+        path: PathBuf,
+    },
+    /// The file exists but could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is empty.
+    #[error("{path}: the file is empty (hint: re-export the mesh; a zero-byte file usually means an interrupted copy)")]
+    EmptyFile {
+        /// The empty file.
+        path: PathBuf,
+    },
+    /// The content is not any format dexgrasp reads.
+    #[error("{path}: unrecognised file content (hint: dexgrasp reads OBJ, STL, PLY, glTF/GLB meshes and JSON/TOML object manifests)")]
+    UnrecognisedFormat {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The content is a known format, but not the one the extension says.
+    #[error("{path}: the extension says {extension} but the content is {detected} (hint: rename the file to .{detected_extension})")]
+    FormatMismatch {
+        /// The file.
+        path: PathBuf,
+        /// The format implied by the extension.
+        extension: String,
+        /// The format found in the content.
+        detected: String,
+        /// The extension that would match the content.
+        detected_extension: String,
+    },
+    /// The file claims a format but could not be parsed as it.
+    #[error("{path}: invalid {format}: {message} (hint: open the file in a mesh viewer and re-export it)")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The format being parsed.
+        format: String,
+        /// What the parser reported.
+        message: String,
+    },
+    /// An object manifest is malformed.
+    #[error("{path}: invalid object manifest: {message} (hint: see docs/objects.md for the manifest format)")]
+    Manifest {
+        /// The manifest.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The mesh has no vertices or no faces at all.
+    #[error("the mesh has no faces (hint: a point cloud or a line drawing cannot be grasped; export the surface)")]
+    NoFaces,
+    /// A vertex coordinate is NaN or infinite.
+    #[error("vertex {vertex} has a non-finite coordinate ({value}) (hint: the exporter wrote NaN/inf; fix or re-export the mesh)")]
+    NonFiniteCoordinate {
+        /// Index of the vertex.
+        vertex: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// A face refers to a vertex that does not exist.
+    #[error("face {face} refers to vertex {index} but the mesh has {vertex_count} vertices (hint: the index buffer is corrupt or was written for another vertex buffer)")]
+    IndexOutOfRange {
+        /// Index of the face.
+        face: usize,
+        /// The out-of-range vertex index.
+        index: u64,
+        /// Number of vertices in the mesh.
+        vertex_count: usize,
+    },
+    /// The mesh is larger than the configured limit.
+    #[error("the mesh has {count} {what}, more than the limit of {limit} (hint: decimate the mesh or raise the limit in the load options)")]
+    TooLarge {
+        /// "vertices" or "faces".
+        what: &'static str,
+        /// How many the mesh has.
+        count: usize,
+        /// The configured limit.
+        limit: usize,
+    },
+    /// A named part has no (non-degenerate) face.
+    #[error("part {name:?} has no faces (hint: remove the empty group/label or give it geometry)")]
+    EmptyPart {
+        /// Name of the empty part.
+        name: String,
+    },
+    /// The per-face labels do not cover the faces one to one.
+    #[error("the labels give {labels} faces but the mesh has {faces} (hint: the labels were made for a different mesh; regenerate them)")]
+    LabelCountMismatch {
+        /// Number of labelled faces.
+        labels: usize,
+        /// Number of faces in the mesh.
+        faces: usize,
+    },
+    /// The labels were made for a mesh with another face order.
+    #[error("the labels were made for face order {expected} but this mesh has {actual} (hint: the mesh was re-ordered or re-exported after labelling; regenerate the labels)")]
+    LabelChecksumMismatch {
+        /// The checksum stored with the labels.
+        expected: String,
+        /// The checksum of this mesh's face index buffer.
+        actual: String,
+    },
+    /// A labels file is malformed.
+    #[error("{path}: invalid labels: {message} (hint: labels are a JSON object {{\"0\": 3, \"1\": 3, ...}} with one entry per face, names a JSON object {{\"3\": \"handle\", ...}})")]
+    Labels {
+        /// The labels or names file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Only one of `--labels` and `--part-names` was given.
+    #[error("per-face labels need both a labels file and a part-names file (hint: pass both --labels and --part-names)")]
+    LabelsWithoutNames,
+    /// The mesh is degenerate as a whole (zero extent).
+    #[error(
+        "the mesh has zero extent (hint: all vertices coincide; the file is probably corrupt)"
+    )]
+    ZeroExtent,
+    /// Convex decomposition needed more pieces than allowed.
+    #[error("convex decomposition needs {count} pieces, more than the limit of {limit} (hint: the object is too intricate for simulation; simplify it or raise `max_convex_pieces`)")]
+    TooManyConvexPieces {
+        /// Pieces produced.
+        count: usize,
+        /// The configured limit.
+        limit: usize,
+    },
+    /// A preparation setting is out of its valid range.
+    #[error("invalid preparation config: {0} (hint: see PrepareConfig's documentation for valid ranges)")]
+    Config(String),
+    /// A prepared-object artifact could not be decoded.
+    #[error("cannot decode prepared object: {0} (hint: the artifact is corrupt or was written by an incompatible dexgrasp version; prepare the object again)")]
+    Decode(String),
+}

@@ -1,0 +1,96 @@
+//! glTF 2.0 / GLB, read with the `gltf` crate: every mesh node of the default scene is a part
+//! (node name, else mesh name, else `node<i>`), with node transforms applied. Nodes sharing a
+//! name share a part. Only triangle primitives are read; points and lines carry no surface.
+
+use std::path::Path;
+
+use nalgebra::{Matrix4, Point3};
+
+use super::Soup;
+use crate::MeshError;
+
+pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Soup, MeshError> {
+    let err = |message: String| MeshError::Parse {
+        path: path.to_path_buf(),
+        format: "glTF".to_string(),
+        message,
+    };
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(e.to_string()))?;
+    let base = path.parent();
+    let buffers = gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
+        .map_err(|e| err(format!("cannot read buffers: {e}")))?;
+    let mut soup = Soup::default();
+    let roots: Vec<gltf::Node> =
+        match gltf.document.default_scene().or_else(|| gltf.document.scenes().next()) {
+            Some(scene) => scene.nodes().collect(),
+            None => gltf.document.nodes().collect(),
+        };
+    let mut stack: Vec<(gltf::Node, Matrix4<f64>)> =
+        roots.into_iter().rev().map(|n| (n, Matrix4::identity())).collect();
+    let mut visited = 0usize;
+    while let Some((node, parent)) = stack.pop() {
+        visited += 1;
+        if visited > 1_000_000 {
+            return Err(err("node hierarchy too deep or cyclic".into()));
+        }
+        let local = node.transform().matrix();
+        let local = Matrix4::from_fn(|r, c| f64::from(local[c][r]));
+        let node_in_root = parent * local;
+        if let Some(mesh) = node.mesh() {
+            let name = node
+                .name()
+                .or(mesh.name())
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("node{}", node.index()));
+            let group = soup.group(&name);
+            let flips = node_in_root.fixed_view::<3, 3>(0, 0).determinant() < 0.0;
+            for primitive in mesh.primitives() {
+                if primitive.mode() != gltf::mesh::Mode::Triangles {
+                    tracing::warn!(node = %name, mode = ?primitive.mode(), "skipping non-triangle primitive");
+                    continue;
+                }
+                let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+                let positions = reader
+                    .read_positions()
+                    .ok_or_else(|| err(format!("mesh of node {name:?} has no positions")))?;
+                let offset = soup.vertices.len() as u64;
+                for p in positions {
+                    let p = Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+                    soup.vertices.push(node_in_root.transform_point(&p));
+                }
+                let count = soup.vertices.len() as u64 - offset;
+                let indices: Vec<u64> = match reader.read_indices() {
+                    Some(ix) => ix.into_u32().map(u64::from).collect(),
+                    None => (0..count).collect(),
+                };
+                if indices.len() % 3 != 0 {
+                    return Err(err(format!(
+                        "mesh of node {name:?}: index count not a multiple of 3"
+                    )));
+                }
+                for t in indices.chunks_exact(3) {
+                    let face = if flips {
+                        [t[0] + offset, t[2] + offset, t[1] + offset]
+                    } else {
+                        [t[0] + offset, t[1] + offset, t[2] + offset]
+                    };
+                    // Indices are checked against this primitive's own vertices.
+                    if let Some(&bad) = t.iter().find(|&&i| i >= count) {
+                        return Err(MeshError::IndexOutOfRange {
+                            face: soup.faces.len(),
+                            index: bad,
+                            vertex_count: count as usize,
+                        });
+                    }
+                    soup.faces.push(face);
+                    soup.face_groups.push(group);
+                }
+            }
+        }
+        for child in node.children().collect::<Vec<_>>().into_iter().rev() {
+            stack.push((child, node_in_root));
+        }
+    }
+    super::obj::drop_unused_groups(&mut soup);
+    Ok(soup)
+}

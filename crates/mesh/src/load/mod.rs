@@ -1,0 +1,219 @@
+//! Loading an object: a mesh file or an object manifest, plus optional per-face labels.
+//!
+//! The format is sniffed from the file's content. A file whose content is a known format other
+//! than the one its extension names is refused with [`MeshError::FormatMismatch`] (rather than
+//! loaded as what it is): a mislabelled file usually means a mix-up upstream, and part labels made
+//! for one file must not be applied to another. Files with an extension dexgrasp does not know
+//! are loaded as whatever their content is.
+
+mod clean;
+mod gltf_file;
+mod labels;
+mod manifest;
+mod obj;
+mod ply;
+mod sniff;
+mod stl;
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+use crate::{MeshError, RawMesh, Repair};
+pub use manifest::{Manifest, PartSource};
+pub use sniff::Format;
+
+/// Options for [`load_object`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadOptions {
+    /// Refuse meshes with more vertices than this.
+    pub max_vertices: usize,
+    /// Refuse meshes with more faces than this (default 2 000 000, enough for Objaverse assets).
+    pub max_faces: usize,
+    /// Per-face labels in SAMesh's format (overrides the part source of the file or manifest).
+    pub labels: Option<PathBuf>,
+    /// Map from label to part name; required with `labels`.
+    pub part_names: Option<PathBuf>,
+    /// Object category used in captions (overrides the manifest; default: the file stem).
+    pub category: Option<String>,
+    /// Real size of the object as its bounding-box diagonal, m (overrides the manifest).
+    pub real_size: Option<f64>,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        Self {
+            max_vertices: 2_000_000,
+            max_faces: 2_000_000,
+            labels: None,
+            part_names: None,
+            category: None,
+            real_size: None,
+        }
+    }
+}
+
+/// A loaded, validated and safely repaired object, still in the file's own frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LoadedObject {
+    /// Object category used in captions (e.g. `mug`).
+    pub category: String,
+    /// The mesh with its parts, in the file's frame and units (metres).
+    pub mesh: RawMesh,
+    /// Real size as a bounding-box diagonal, m, if known.
+    pub real_size: Option<f64>,
+    /// SHA-256 (hex) of the input face index buffer (little-endian `u32` triples in file order,
+    /// before any repair): the face order per-face labels must have been made for.
+    pub label_checksum: Option<String>,
+    /// Repairs applied while loading.
+    pub repairs: Vec<Repair>,
+}
+
+/// A mesh as parsed, before validation: indices unchecked, one group index per face.
+#[derive(Debug, Default)]
+pub(crate) struct Soup {
+    pub vertices: Vec<Point3<f64>>,
+    pub faces: Vec<[u64; 3]>,
+    pub face_groups: Vec<u32>,
+    pub group_names: Vec<String>,
+}
+
+impl Soup {
+    /// Index of the group called `name`, created if new.
+    pub fn group(&mut self, name: &str) -> u32 {
+        if let Some(i) = self.group_names.iter().position(|n| n == name) {
+            return i as u32;
+        }
+        self.group_names.push(name.to_string());
+        (self.group_names.len() - 1) as u32
+    }
+}
+
+/// Name of the single part of a mesh that has no part structure.
+pub const SINGLE_PART_NAME: &str = "body";
+
+/// Loads an object from a mesh file (OBJ, STL, PLY, glTF, GLB) or an object manifest (JSON/TOML).
+///
+/// The result is validated (finite coordinates, indices in range, size limits, no empty part) and
+/// safely repaired (exact duplicate vertices merged, degenerate faces dropped), every repair listed
+/// in [`LoadedObject::repairs`].
+pub fn load_object(path: &Path, opts: &LoadOptions) -> Result<LoadedObject, MeshError> {
+    let bytes = read_file(path)?;
+    let format = sniff::check_format(path, &bytes)?;
+    let (mesh_path, mesh_bytes, mesh_format, source, mut category, mut real_size) =
+        if let Some(m) = manifest::parse(path, &bytes, format)? {
+            let mesh_path = m.mesh_path(path);
+            let mesh_bytes = read_file(&mesh_path)?;
+            let mesh_format = sniff::check_format(&mesh_path, &mesh_bytes)?;
+            if matches!(mesh_format, Format::Json | Format::Toml) {
+                return Err(MeshError::Manifest {
+                    path: path.to_path_buf(),
+                    message: format!("`mesh` must name a mesh file, not {}", mesh_path.display()),
+                });
+            }
+            let source = m.part_source(path);
+            (mesh_path, mesh_bytes, mesh_format, source, m.category, m.real_size)
+        } else {
+            (path.to_path_buf(), bytes, format, PartSource::Groups, None, None)
+        };
+    if let Some(c) = &opts.category {
+        category = Some(c.clone());
+    }
+    if opts.real_size.is_some() {
+        real_size = opts.real_size;
+    }
+    if let Some(size) = real_size {
+        if !(size.is_finite() && size > 0.0) {
+            return Err(MeshError::Manifest {
+                path: path.to_path_buf(),
+                message: format!("real size must be a positive length in metres, got {size}"),
+            });
+        }
+    }
+    let source = match (&opts.labels, &opts.part_names) {
+        (Some(labels), Some(names)) => {
+            PartSource::Labels { labels: labels.clone(), names: names.clone(), checksum: None }
+        }
+        (None, None) => source,
+        _ => return Err(MeshError::LabelsWithoutNames),
+    };
+
+    let mut soup = parse_mesh(&mesh_path, &mesh_bytes, mesh_format)?;
+    check_limits(&soup, opts)?;
+    clean::validate(&soup)?;
+    let checksum = labels::face_order_checksum(&soup.faces);
+    match &source {
+        PartSource::Groups => {}
+        PartSource::Single { name } => {
+            soup.group_names = vec![name.clone()];
+            soup.face_groups.iter_mut().for_each(|g| *g = 0);
+        }
+        PartSource::Labels { labels: labels_path, names, checksum: stored } => {
+            labels::apply(&mut soup, labels_path, names, stored.as_deref(), &checksum)?
+        }
+    }
+    if soup.group_names.is_empty() {
+        soup.group_names.push(SINGLE_PART_NAME.to_string());
+    }
+    let (mesh, repairs) = clean::clean(soup)?;
+    let category = category.unwrap_or_else(|| {
+        mesh_path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "object".to_string())
+    });
+    tracing::debug!(
+        path = %path.display(),
+        vertices = mesh.vertices.len(),
+        faces = mesh.faces.len(),
+        parts = mesh.part_names.len(),
+        "loaded object"
+    );
+    Ok(LoadedObject { category, mesh, real_size, label_checksum: Some(checksum), repairs })
+}
+
+fn parse_mesh(path: &Path, bytes: &[u8], format: Format) -> Result<Soup, MeshError> {
+    match format {
+        Format::Obj => obj::parse(path, bytes),
+        Format::Stl => stl::parse(path, bytes),
+        Format::Ply => ply::parse(path, bytes),
+        Format::Gltf | Format::Glb => gltf_file::parse(path, bytes),
+        Format::Json | Format::Toml => {
+            Err(MeshError::UnrecognisedFormat { path: path.to_path_buf() })
+        }
+    }
+}
+
+fn check_limits(soup: &Soup, opts: &LoadOptions) -> Result<(), MeshError> {
+    if soup.vertices.len() > opts.max_vertices {
+        return Err(MeshError::TooLarge {
+            what: "vertices",
+            count: soup.vertices.len(),
+            limit: opts.max_vertices,
+        });
+    }
+    if soup.faces.len() > opts.max_faces {
+        return Err(MeshError::TooLarge {
+            what: "faces",
+            count: soup.faces.len(),
+            limit: opts.max_faces,
+        });
+    }
+    Ok(())
+}
+
+/// Reads a whole file, mapping "missing" and "empty" to their own errors.
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, MeshError> {
+    let bytes = std::fs::read(path).map_err(|source| {
+        if source.kind() == std::io::ErrorKind::NotFound {
+            MeshError::NotFound { path: path.to_path_buf() }
+        } else {
+            MeshError::Io { path: path.to_path_buf(), source }
+        }
+    })?;
+    if bytes.is_empty() {
+        return Err(MeshError::EmptyFile { path: path.to_path_buf() });
+    }
+    Ok(bytes)
+}

@@ -1,0 +1,187 @@
+//! Minimum-volume oriented bounding boxes by the DexGraspNet 3.0 method: candidate x-axes on a
+//! Fibonacci lattice; for each, the tightest box over in-plane rotations of the two remaining
+//! axes, found with rotating calipers on the convex hull of the points projected onto the plane
+//! normal to x; keep the minimum volume.
+//!
+//! Two documented departures from the paper, both making the box tighter, never looser:
+//! - x and −x give the same box, so the lattice's 256 directions are spread over a hemisphere
+//!   (twice the angular density of a full-sphere lattice).
+//! - The best lattice direction is refined by a local pattern search (step halving from half the
+//!   lattice spacing down to 1e-5 rad), so a box part is recovered to within rounding rather than
+//!   the ~9° lattice spacing.
+
+use nalgebra::{Point3, Vector2, Vector3};
+
+use crate::Obb;
+
+/// Number of candidate x-axis directions (DexGraspNet 3.0 uses 256).
+pub const OBB_DIRECTIONS: usize = 256;
+
+/// Direction `i` of an `n`-point Fibonacci lattice on the upper unit hemisphere.
+pub fn fibonacci_direction(i: usize, n: usize) -> Vector3<f64> {
+    let golden_angle = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let z = 1.0 - (i as f64 + 0.5) / n as f64;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = golden_angle * i as f64;
+    Vector3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Two unit vectors completing `x` to an orthonormal basis (deterministic choice).
+fn complete_basis(x: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if x.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let u = x.cross(&helper).normalize();
+    let v = x.cross(&u);
+    (u, v)
+}
+
+/// Convex hull of 2-D points (Andrew's monotone chain), counter-clockwise, no collinear points.
+fn hull2(points: &mut [Vector2<f64>]) -> Vec<Vector2<f64>> {
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
+        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+    };
+    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(points.len() + 1);
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &Vector2<f64>>> =
+            if pass == 0 { Box::new(points.iter()) } else { Box::new(points.iter().rev()) };
+        for p in iter {
+            while hull.len() >= start + 2
+                && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(*p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// A candidate box: x-axis, in-plane axes and their extents and centre.
+#[derive(Clone, Copy)]
+struct Candidate {
+    volume: f64,
+    axes: [Vector3<f64>; 3],
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+}
+
+/// The tightest box with x-axis `x`: rotating calipers over the projected hull's edges (the
+/// minimum-area enclosing rectangle has a side flush with a hull edge, Freeman & Shapira 1975).
+fn box_for_axis(points: &[Point3<f64>], x: &Vector3<f64>) -> Candidate {
+    let (u, v) = complete_basis(x);
+    let (mut xlo, mut xhi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut projected: Vec<Vector2<f64>> = points
+        .iter()
+        .map(|p| {
+            let t = x.dot(&p.coords);
+            xlo = xlo.min(t);
+            xhi = xhi.max(t);
+            Vector2::new(u.dot(&p.coords), v.dot(&p.coords))
+        })
+        .collect();
+    let hull = hull2(&mut projected);
+    let mut best: Option<(f64, Vector2<f64>, [f64; 4])> = None;
+    let n = hull.len();
+    let edge_dirs: Vec<Vector2<f64>> = if n >= 3 {
+        (0..n).filter_map(|i| (hull[(i + 1) % n] - hull[i]).try_normalize(0.0)).collect()
+    } else {
+        vec![Vector2::x()]
+    };
+    for e in edge_dirs {
+        let f = Vector2::new(-e.y, e.x);
+        let (mut alo, mut ahi, mut blo, mut bhi) =
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for q in &hull {
+            let a = e.dot(q);
+            let b = f.dot(q);
+            alo = alo.min(a);
+            ahi = ahi.max(a);
+            blo = blo.min(b);
+            bhi = bhi.max(b);
+        }
+        let area = (ahi - alo) * (bhi - blo);
+        if best.as_ref().is_none_or(|(a, _, _)| area < *a) {
+            best = Some((area, e, [alo, ahi, blo, bhi]));
+        }
+    }
+    let (area, e, [alo, ahi, blo, bhi]) = best.unwrap_or((0.0, Vector2::x(), [0.0; 4]));
+    let a3 = u * e.x + v * e.y;
+    let b3 = u * -e.y + v * e.x;
+    Candidate {
+        volume: (xhi - xlo) * area,
+        axes: [*x, a3, b3],
+        lo: Vector3::new(xlo, alo, blo),
+        hi: Vector3::new(xhi, ahi, bhi),
+    }
+}
+
+/// Unit vector obtained by tilting `x` by angles `(a, b)` rad about its two basis vectors.
+fn tilt(x: &Vector3<f64>, a: f64, b: f64) -> Vector3<f64> {
+    let (u, v) = complete_basis(x);
+    (x + u * a.tan() + v * b.tan()).normalize()
+}
+
+/// Fits the minimum-volume oriented bounding box of `points` (see the module doc).
+/// Returns `None` for an empty slice.
+pub fn fit_obb(points: &[Point3<f64>]) -> Option<Obb> {
+    if points.is_empty() {
+        return None;
+    }
+    // Only hull vertices matter; fall back to all points when the hull is degenerate (flat).
+    let hull_points = match parry3d_f64::transformation::try_convex_hull(points) {
+        Ok((v, _)) if v.len() >= 4 => v,
+        _ => points.to_vec(),
+    };
+    let mut best = box_for_axis(&hull_points, &fibonacci_direction(0, OBB_DIRECTIONS));
+    for i in 1..OBB_DIRECTIONS {
+        let c = box_for_axis(&hull_points, &fibonacci_direction(i, OBB_DIRECTIONS));
+        if c.volume < best.volume {
+            best = c;
+        }
+    }
+    // Local refinement around the best lattice direction (pattern search, step halving).
+    let mut step = 0.08;
+    while step > 1e-5 {
+        let x = best.axes[0];
+        let mut improved = false;
+        for (a, b) in [(step, 0.0), (-step, 0.0), (0.0, step), (0.0, -step)] {
+            let c = box_for_axis(&hull_points, &tilt(&x, a, b));
+            if c.volume < best.volume * (1.0 - 1e-12) {
+                best = c;
+                improved = true;
+            }
+        }
+        if !improved {
+            step *= 0.5;
+        }
+    }
+    Some(canonical(&best))
+}
+
+/// Sorts the axes by decreasing extent and fixes signs: each of the first two axes has its
+/// largest-magnitude component positive; the third is their cross product (right-handed).
+fn canonical(c: &Candidate) -> Obb {
+    let ext = c.hi - c.lo;
+    let mid = (c.hi + c.lo) * 0.5;
+    let center = Point3::from(c.axes[0] * mid[0] + c.axes[1] * mid[1] + c.axes[2] * mid[2]);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| ext[b].total_cmp(&ext[a]));
+    let fix_sign = |v: Vector3<f64>| {
+        let k = v.iamax();
+        if v[k] < 0.0 {
+            -v
+        } else {
+            v
+        }
+    };
+    let a0 = fix_sign(c.axes[order[0]]);
+    let a1 = fix_sign(c.axes[order[1]]);
+    let a2 = a0.cross(&a1);
+    Obb {
+        center,
+        axes: [a0, a1, a2],
+        extents: Vector3::new(ext[order[0]], ext[order[1]], ext[order[2]]),
+    }
+}

@@ -1,0 +1,250 @@
+//! Numerical checks against analytic shapes: OBBs, exact and grid signed distances, repair.
+
+use dexgrasp_mesh::shapes::{combine, cuboid, cylinder, sphere};
+use dexgrasp_mesh::{
+    obb::fit_obb, prepare, topology, LoadedObject, PrepareConfig, PreparedObject, RawMesh,
+};
+use nalgebra::{Point3, Rotation3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn loaded(mesh: RawMesh) -> LoadedObject {
+    LoadedObject {
+        category: "shape".into(),
+        mesh,
+        real_size: None,
+        label_checksum: None,
+        repairs: vec![],
+    }
+}
+
+/// Fast settings for tests that do not look at the decomposition.
+fn test_cfg() -> PrepareConfig {
+    PrepareConfig { vhacd_resolution: 24, samples_per_part: 256, ..PrepareConfig::default() }
+}
+
+#[test]
+fn obb_of_a_rotated_box_is_the_box() {
+    let half = Vector3::new(0.10, 0.04, 0.025);
+    let mut b = cuboid("box", Point3::origin(), half);
+    let rot = Rotation3::from_euler_angles(0.3, -0.7, 1.1);
+    let shift = Vector3::new(0.01, -0.02, 0.03);
+    for v in &mut b.vertices {
+        *v = rot * *v + shift;
+    }
+    let obb = fit_obb(&b.vertices).unwrap();
+    let expected = [0.20, 0.08, 0.05];
+    for (i, want) in expected.iter().enumerate() {
+        let rel = (obb.extents[i] - want).abs() / want;
+        assert!(rel < 0.01, "extent {i}: {} vs {want}", obb.extents[i]);
+    }
+    assert!((obb.center.coords - shift).norm() < 0.002, "centre {:?}", obb.center);
+    // The longest axis is the box's rotated x axis (up to sign).
+    let x = rot * Vector3::x();
+    assert!(obb.axes[0].dot(&x).abs() > 0.9999, "axis {:?} vs {x:?}", obb.axes[0]);
+    assert!((obb.axes[0].cross(&obb.axes[1]) - obb.axes[2]).norm() < 1e-9);
+}
+
+fn sdf_sphere(p: &Point3<f64>, c: &Point3<f64>, r: f64) -> f64 {
+    (p - c).norm() - r
+}
+
+fn sdf_box(p: &Point3<f64>, c: &Point3<f64>, half: &Vector3<f64>) -> f64 {
+    // Inigo Quilez's exact box distance: |max(q, 0)| + min(max_i q_i, 0), q = |p − c| − h.
+    let q = (p - c).abs() - half;
+    q.sup(&Vector3::zeros()).norm() + q.max().min(0.0)
+}
+
+fn sdf_cylinder(p: &Point3<f64>, base: &Point3<f64>, r: f64, h: f64) -> f64 {
+    let d = p - base;
+    let radial = (d.x * d.x + d.y * d.y).sqrt() - r;
+    let axial = (d.z - h / 2.0).abs() - h / 2.0;
+    let outside = Vector3::new(radial.max(0.0), axial.max(0.0), 0.0).norm();
+    outside + radial.max(axial).min(0.0)
+}
+
+/// Random points within `band` of the surface, in the normalised frame.
+fn near_surface_points(
+    obj: &PreparedObject,
+    truth: &dyn Fn(&Point3<f64>) -> f64,
+    band: f64,
+    n: usize,
+) -> Vec<Point3<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (lo, hi) = obj.mesh.bounds().unwrap();
+    let mut out = Vec::new();
+    while out.len() < n {
+        let p = Point3::new(
+            rng.gen_range(lo.x - band..hi.x + band),
+            rng.gen_range(lo.y - band..hi.y + band),
+            rng.gen_range(lo.z - band..hi.z + band),
+        );
+        if truth(&p).abs() < band {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Checks exact and grid SDF against `truth` (already in the normalised frame).
+fn check_sdf(
+    obj: &PreparedObject,
+    truth: &dyn Fn(&Point3<f64>) -> f64,
+    exact_tol: f64,
+    name: &str,
+) {
+    let points = near_surface_points(obj, truth, 0.02, 3000);
+    let mut worst_exact: f64 = 0.0;
+    let mut worst_grid: f64 = 0.0;
+    for p in &points {
+        let t = truth(p);
+        worst_exact = worst_exact.max((obj.signed_distance(p) - t).abs());
+        worst_grid = worst_grid.max((obj.sdf_grid().eval(p) - t).abs());
+    }
+    assert!(worst_exact < exact_tol, "{name}: exact SDF error {worst_exact}");
+    assert!(worst_grid < 1e-3, "{name}: grid SDF error {worst_grid} m");
+    // Far outside the grid the fallback stays close (upper-bound extension).
+    let far = Point3::new(1.0, 0.5, -0.7);
+    let (g, e) = (obj.sdf_grid().eval(&far), truth(&far));
+    assert!(g >= e - 1e-3 && g < e + 0.05, "{name}: far value {g} vs {e}");
+}
+
+#[test]
+fn sdf_of_a_box() {
+    let half = Vector3::new(0.08, 0.05, 0.04);
+    let obj = prepare(loaded(cuboid("box", Point3::origin(), half)), &test_cfg()).unwrap();
+    assert_eq!(obj.transform.scale, 1.0);
+    let c = obj.transform.apply(&Point3::origin());
+    check_sdf(&obj, &|p| sdf_box(p, &c, &half), 1e-9, "box");
+}
+
+#[test]
+fn sdf_of_a_sphere() {
+    let r = 0.1;
+    let obj = prepare(loaded(sphere("ball", Point3::origin(), r, 96, 192)), &test_cfg()).unwrap();
+    assert_eq!(obj.transform.scale, 1.0);
+    let c = obj.transform.apply(&Point3::origin());
+    // Faceting: the chord sagitta r (1 − cos(π/192)) ≈ 13 µm bounds the mesh-vs-sphere gap.
+    check_sdf(&obj, &|p| sdf_sphere(p, &c, r), 5e-5, "sphere");
+}
+
+#[test]
+fn sdf_of_a_cylinder() {
+    let (r, h) = (0.06, 0.2);
+    let base = Point3::new(0.0, 0.0, -0.1);
+    let obj = prepare(loaded(cylinder("can", base, r, h, 256)), &test_cfg()).unwrap();
+    let b = obj.transform.apply(&base);
+    check_sdf(&obj, &|p| sdf_cylinder(p, &b, r, h), 5e-5, "cylinder");
+}
+
+#[test]
+fn grid_gradient_matches_finite_differences() {
+    let obj = prepare(loaded(sphere("ball", Point3::origin(), 0.1, 48, 96)), &test_cfg()).unwrap();
+    let grid = obj.sdf_grid();
+    let eps = 1e-7;
+    for p in [
+        Point3::new(0.11, 0.02, -0.03),
+        Point3::new(-0.04, 0.05, 0.06),
+        Point3::new(0.31, -0.2, 0.05), // outside the grid box
+    ] {
+        let (_, g) = grid.eval_with_gradient(&p);
+        for a in 0..3 {
+            let mut d = Vector3::zeros();
+            d[a] = eps;
+            let fd = (grid.eval(&(p + d)) - grid.eval(&(p - d))) / (2.0 * eps);
+            assert!((fd - g[a]).abs() < 1e-5, "axis {a} at {p:?}: {fd} vs {}", g[a]);
+        }
+    }
+}
+
+#[test]
+fn closest_point_and_nearest_part_on_two_boxes() {
+    let a = cuboid("left", Point3::new(-0.06, 0.0, 0.0), Vector3::new(0.05, 0.05, 0.05));
+    let b = cuboid("right", Point3::new(0.06, 0.0, 0.0), Vector3::new(0.05, 0.05, 0.05));
+    let obj = prepare(loaded(combine(&[a, b])), &test_cfg()).unwrap();
+    let t = obj.transform;
+    // A point 3 cm above the right box's top face.
+    let p = t.apply(&Point3::new(0.06, 0.0, 0.08));
+    let cp = obj.closest_point(&p);
+    assert!((cp.signed_distance - 0.03 * t.scale).abs() < 1e-9);
+    assert!((cp.normal - Vector3::z()).norm() < 1e-9);
+    assert_eq!(obj.part_index("right"), Some(cp.part as usize));
+    let (part, dist) = obj.nearest_part(&p);
+    assert_eq!(obj.mesh.part_names[part], "right");
+    assert!((dist - 0.03 * t.scale).abs() < 1e-9);
+    // Distance to the other part: from (0.06, 0, 0.08) to the left box edge at (-0.01, y, 0.05).
+    let left = obj.part_index("left").unwrap();
+    let on_left = obj.closest_point_on_part(&p, left);
+    let expected = (0.07f64.powi(2) + 0.03f64.powi(2)).sqrt() * t.scale;
+    assert!((on_left.signed_distance - expected).abs() < 1e-9);
+    // Inside the left box: negative distance.
+    let q = t.apply(&Point3::new(-0.06, 0.0, 0.0));
+    assert!((obj.signed_distance(&q) + 0.05 * t.scale).abs() < 1e-9);
+    assert_eq!(obj.samples_outside_part(left).filter(|s| s.part as usize == left).count(), 0);
+}
+
+#[test]
+fn hole_is_repaired_into_a_closed_surface() {
+    let r = 0.1;
+    let mut ball = sphere("ball", Point3::origin(), r, 32, 64);
+    // Cut a hole: drop every face with a corner above z = 0.9 r.
+    let keep: Vec<usize> =
+        (0..ball.faces.len()).filter(|&f| ball.triangle(f).iter().all(|p| p.z < 0.9 * r)).collect();
+    ball.faces = keep.iter().map(|&f| ball.faces[f]).collect();
+    ball.face_parts = vec![0; ball.faces.len()];
+    assert!(!topology::is_watertight(&ball));
+    let obj = prepare(loaded(ball), &test_cfg()).unwrap();
+    assert!(!obj.watertight);
+    assert_eq!(obj.repair_path, "voxel-winding-remesh");
+    assert!(topology::is_watertight(&obj.mesh), "the rebuilt surface is closed");
+    let c = obj.transform.apply(&Point3::origin());
+    assert!(obj.signed_distance(&c) < -0.09 * obj.transform.scale);
+    // The rebuilt surface follows the sphere within about a voxel, including over the hole.
+    let (lo, hi) = obj.mesh.bounds().unwrap();
+    let voxel = (hi - lo).max() / PrepareConfig::default().remesh_resolution as f64;
+    for v in obj.mesh.vertices.iter().step_by(17) {
+        let err = ((v - c).norm() - r * obj.transform.scale).abs();
+        assert!(err < 1.5 * voxel, "vertex off the sphere by {err}");
+    }
+}
+
+#[test]
+fn samples_are_on_the_surface_outward_and_deterministic() {
+    let ball = sphere("ball", Point3::origin(), 0.1, 24, 48);
+    let cfg = test_cfg();
+    let a = prepare(loaded(ball.clone()), &cfg).unwrap();
+    let b = prepare(loaded(ball.clone()), &cfg).unwrap();
+    assert_eq!(a.samples, b.samples);
+    assert_eq!(a.samples.len(), cfg.samples_per_part);
+    let c = a.transform.apply(&Point3::origin());
+    for s in &a.samples {
+        assert!(a.signed_distance(&s.point).abs() < 1e-9);
+        assert!(s.normal.dot(&(s.point - c)) > 0.0, "normal points outward");
+    }
+    let other = prepare(loaded(ball), &PrepareConfig { seed: 1, ..cfg.clone() }).unwrap();
+    assert_ne!(a.samples, other.samples);
+}
+
+#[test]
+fn bytes_round_trip_and_thread_count_independence() {
+    let mesh = combine(&[
+        cuboid("a", Point3::new(0.0, 0.0, 0.0), Vector3::new(0.05, 0.04, 0.03)),
+        cylinder("b", Point3::new(0.0, 0.0, 0.03), 0.02, 0.1, 32),
+    ]);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| prepare(loaded(mesh.clone()), &test_cfg()).unwrap())
+    };
+    let one = run(1);
+    let two = run(2);
+    let bytes = one.to_bytes();
+    assert_eq!(bytes, two.to_bytes(), "same output whatever the thread count");
+    let back = PreparedObject::from_bytes(&bytes).unwrap();
+    assert_eq!(back.to_bytes(), bytes);
+    let p = Point3::new(0.03, 0.01, 0.2);
+    assert_eq!(back.signed_distance(&p), one.signed_distance(&p));
+    assert!(PreparedObject::from_bytes(&bytes[..bytes.len() / 2]).is_err());
+}

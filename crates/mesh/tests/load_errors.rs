@@ -1,0 +1,317 @@
+//! Every bad-input case of the loader gives its own typed error, and safe repairs are reported.
+
+use std::path::{Path, PathBuf};
+
+use dexgrasp_mesh::{load_object, LoadOptions, MeshError, Repair};
+
+fn write(dir: &Path, name: &str, content: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, content).expect("write temp file");
+    p
+}
+
+/// A closed tetrahedron with two groups.
+const TETRA: &str =
+    "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\ng bottom\nf 1 3 2\ng sides\nf 1 2 4\nf 2 3 4\nf 3 1 4\n";
+
+fn load(path: &Path) -> Result<dexgrasp_mesh::LoadedObject, MeshError> {
+    load_object(path, &LoadOptions::default())
+}
+
+#[test]
+fn tetra_groups_become_parts() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = load(&write(dir.path(), "tetra.obj", TETRA.as_bytes())).unwrap();
+    assert_eq!(obj.mesh.part_names, vec!["bottom", "sides"]);
+    assert_eq!(obj.mesh.face_parts, vec![0, 1, 1, 1]);
+    assert_eq!(obj.category, "tetra");
+    assert!(obj.repairs.is_empty());
+}
+
+#[test]
+fn missing_file() {
+    let err = load(Path::new("/definitely/not/here.obj")).unwrap_err();
+    assert!(matches!(err, MeshError::NotFound { .. }), "{err}");
+}
+
+#[test]
+fn empty_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let err = load(&write(dir.path(), "e.obj", b"")).unwrap_err();
+    assert!(matches!(err, MeshError::EmptyFile { .. }), "{err}");
+}
+
+#[test]
+fn ply_behind_obj_extension() {
+    let dir = tempfile::tempdir().unwrap();
+    let ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    let err = load(&write(dir.path(), "actually_ply.obj", ply.as_bytes())).unwrap_err();
+    match err {
+        MeshError::FormatMismatch { detected, extension, .. } => {
+            assert_eq!(detected, "PLY");
+            assert_eq!(extension, "OBJ");
+        }
+        other => panic!("expected a format mismatch, got {other}"),
+    }
+    // The same content under its own extension loads.
+    let ok = load(&write(dir.path(), "tri.ply", ply.as_bytes())).unwrap();
+    assert_eq!(ok.mesh.faces.len(), 1);
+}
+
+#[test]
+fn garbage_content() {
+    let dir = tempfile::tempdir().unwrap();
+    let err = load(&write(dir.path(), "x.obj", &[0xff, 0xfe, 0x00, 0x01, 0x02])).unwrap_err();
+    assert!(matches!(err, MeshError::UnrecognisedFormat { .. }), "{err}");
+}
+
+#[test]
+fn nan_coordinate() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = TETRA.replace("v 0 1 0", "v 0 nan 0");
+    let err = load(&write(dir.path(), "n.obj", text.as_bytes())).unwrap_err();
+    assert!(matches!(err, MeshError::NonFiniteCoordinate { vertex: 2, .. }), "{err}");
+    let text = TETRA.replace("v 0 1 0", "v 0 inf 0");
+    let err = load(&write(dir.path(), "i.obj", text.as_bytes())).unwrap_err();
+    assert!(matches!(err, MeshError::NonFiniteCoordinate { .. }), "{err}");
+}
+
+#[test]
+fn out_of_range_index() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = TETRA.replace("f 3 1 4", "f 3 1 9");
+    let err = load(&write(dir.path(), "o.obj", text.as_bytes())).unwrap_err();
+    match err {
+        MeshError::IndexOutOfRange { face, index, vertex_count } => {
+            assert_eq!((face, index, vertex_count), (3, 8, 4));
+        }
+        other => panic!("expected out-of-range, got {other}"),
+    }
+}
+
+#[test]
+fn zero_area_faces_dropped_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    // A collinear triangle (5, on the x axis) and a face repeating a vertex.
+    let text = format!("{TETRA}v 0.5 0 0\nf 1 2 5\nf 1 1 2\n");
+    let obj = load(&write(dir.path(), "z.obj", text.as_bytes())).unwrap();
+    assert_eq!(obj.mesh.faces.len(), 4);
+    assert!(obj.repairs.contains(&Repair::DroppedDegenerateFaces { count: 2 }));
+    // Vertex 5 is then unused and dropped too.
+    assert!(obj.repairs.contains(&Repair::DroppedUnusedVertices { count: 1 }));
+}
+
+#[test]
+fn duplicate_vertices_merged_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    // Vertex 5 duplicates vertex 1 and is used by one face.
+    let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 0 0 0\nf 1 3 2\nf 5 2 4\nf 2 3 4\nf 3 1 4\n";
+    let obj = load(&write(dir.path(), "d.obj", text.as_bytes())).unwrap();
+    assert_eq!(obj.mesh.vertices.len(), 4);
+    assert!(obj.repairs.contains(&Repair::MergedDuplicateVertices { count: 1 }));
+    assert!(dexgrasp_mesh::topology::is_watertight(&obj.mesh));
+}
+
+#[test]
+fn part_whose_faces_are_all_degenerate_is_empty() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("{TETRA}v 0.5 0 0\ng sliver\nf 1 2 5\n");
+    let err = load(&write(dir.path(), "s.obj", text.as_bytes())).unwrap_err();
+    assert!(matches!(err, MeshError::EmptyPart { ref name } if name == "sliver"), "{err}");
+}
+
+#[test]
+fn no_faces_at_all() {
+    let dir = tempfile::tempdir().unwrap();
+    let err = load(&write(dir.path(), "p.obj", b"v 0 0 0\nv 1 0 0\n")).unwrap_err();
+    assert!(matches!(err, MeshError::NoFaces), "{err}");
+}
+
+#[test]
+fn too_many_faces_and_vertices() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let opts = LoadOptions { max_faces: 3, ..LoadOptions::default() };
+    let err = load_object(&path, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::TooLarge { what: "faces", count: 4, limit: 3 }), "{err}");
+    let opts = LoadOptions { max_vertices: 2, ..LoadOptions::default() };
+    let err = load_object(&path, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::TooLarge { what: "vertices", .. }), "{err}");
+}
+
+fn labels_json(labels: &[u32]) -> String {
+    let entries: Vec<String> =
+        labels.iter().enumerate().map(|(i, l)| format!("\"{i}\": {l}")).collect();
+    format!("{{{}}}", entries.join(", "))
+}
+
+#[test]
+fn samesh_labels_applied() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let labels = write(dir.path(), "l.json", labels_json(&[7, 3, 3, 7]).as_bytes());
+    let names = write(dir.path(), "n.json", br#"{"3": "side", "7": "other"}"#);
+    let opts =
+        LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() };
+    let obj = load_object(&mesh, &opts).unwrap();
+    // Parts in ascending label order.
+    assert_eq!(obj.mesh.part_names, vec!["side", "other"]);
+    assert_eq!(obj.mesh.face_parts, vec![1, 0, 0, 1]);
+}
+
+#[test]
+fn label_count_mismatch() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let labels = write(dir.path(), "l.json", labels_json(&[3, 3, 3]).as_bytes());
+    let names = write(dir.path(), "n.json", br#"{"3": "all"}"#);
+    let opts =
+        LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() };
+    let err = load_object(&mesh, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::LabelCountMismatch { labels: 3, faces: 4 }), "{err}");
+}
+
+#[test]
+fn named_label_without_faces_is_an_empty_part() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let labels = write(dir.path(), "l.json", labels_json(&[3, 3, 3, 3]).as_bytes());
+    let names = write(dir.path(), "n.json", br#"{"3": "all", "4": "ghost"}"#);
+    let opts =
+        LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() };
+    let err = load_object(&mesh, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::EmptyPart { ref name } if name == "ghost"), "{err}");
+}
+
+#[test]
+fn labels_for_another_face_order_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let checksum = load(&mesh).unwrap().label_checksum.unwrap();
+    // The same tetrahedron with its faces in another order has another checksum.
+    let reordered = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 4\nf 1 3 2\nf 2 3 4\nf 3 1 4\n";
+    let other = write(dir.path(), "r.obj", reordered.as_bytes());
+    let mut labels = labels_json(&[3, 3, 3, 3]);
+    labels.insert_str(1, &format!("\"face_order_sha256\": \"{checksum}\", "));
+    let labels = write(dir.path(), "l.json", labels.as_bytes());
+    let names = write(dir.path(), "n.json", br#"{"3": "all"}"#);
+    let opts =
+        LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() };
+    assert!(load_object(&mesh, &opts).is_ok());
+    let err = load_object(&other, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::LabelChecksumMismatch { .. }), "{err}");
+}
+
+#[test]
+fn labels_need_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let opts = LoadOptions { labels: Some(dir.path().join("l.json")), ..LoadOptions::default() };
+    assert!(matches!(load_object(&mesh, &opts), Err(MeshError::LabelsWithoutNames)));
+}
+
+#[test]
+fn toml_manifest_with_labels_and_checksum() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "t.obj", TETRA.as_bytes());
+    write(dir.path(), "l.json", labels_json(&[1, 2, 2, 2]).as_bytes());
+    write(dir.path(), "n.json", br#"{"1": "base", "2": "top"}"#);
+    let good = load(&dir.path().join("t.obj")).unwrap().label_checksum.unwrap();
+    let manifest = |checksum: &str| {
+        format!(
+            "category = \"pyramid\"\nmesh = \"t.obj\"\nreal_size = 0.3\n[parts]\nsource = \"labels\"\nlabels = \"l.json\"\nnames = \"n.json\"\nchecksum = \"{checksum}\"\n"
+        )
+    };
+    let m = write(dir.path(), "object.toml", manifest(&good).as_bytes());
+    let obj = load(&m).unwrap();
+    assert_eq!(obj.category, "pyramid");
+    assert_eq!(obj.real_size, Some(0.3));
+    assert_eq!(obj.mesh.part_names, vec!["base", "top"]);
+    let bad = write(dir.path(), "bad.toml", manifest(&"0".repeat(64)).as_bytes());
+    assert!(matches!(load(&bad), Err(MeshError::LabelChecksumMismatch { .. })));
+}
+
+#[test]
+fn json_manifest_single_part() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "t.obj", TETRA.as_bytes());
+    let m = write(
+        dir.path(),
+        "object.json",
+        br#"{"category": "tetra", "mesh": "t.obj", "parts": {"source": "single", "name": "whole"}}"#,
+    );
+    let obj = load(&m).unwrap();
+    assert_eq!(obj.mesh.part_names, vec!["whole"]);
+    let bad = write(dir.path(), "bad.json", br#"{"mesh": "t.obj", "colour": "red"}"#);
+    assert!(matches!(load(&bad), Err(MeshError::Manifest { .. })));
+}
+
+#[test]
+fn binary_stl_loads_as_one_part() {
+    let dir = tempfile::tempdir().unwrap();
+    let tris: [[[f32; 3]; 3]; 4] = [
+        [[0., 0., 0.], [0., 1., 0.], [1., 0., 0.]],
+        [[0., 0., 0.], [1., 0., 0.], [0., 0., 1.]],
+        [[1., 0., 0.], [0., 1., 0.], [0., 0., 1.]],
+        [[0., 1., 0.], [0., 0., 0.], [0., 0., 1.]],
+    ];
+    let mut bytes = vec![0u8; 80];
+    bytes.extend_from_slice(&(tris.len() as u32).to_le_bytes());
+    for t in &tris {
+        bytes.extend_from_slice(&[0u8; 12]);
+        for v in t {
+            for c in v {
+                bytes.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        bytes.extend_from_slice(&[0u8; 2]);
+    }
+    let obj = load(&write(dir.path(), "t.stl", &bytes)).unwrap();
+    assert_eq!(obj.mesh.faces.len(), 4);
+    assert_eq!(obj.mesh.vertices.len(), 4);
+    assert_eq!(obj.mesh.part_names, vec!["body"]);
+    assert!(dexgrasp_mesh::topology::is_watertight(&obj.mesh));
+}
+
+/// A GLB with two nodes sharing one triangle mesh, the second translated by +2 m in x.
+fn glb_two_nodes() -> Vec<u8> {
+    let positions: [f32; 9] = [0., 0., 0., 1., 0., 0., 0., 1., 0.];
+    let mut bin: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let json = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0,1]}],
+"nodes":[{"name":"left","mesh":0},{"name":"right","mesh":0,"translation":[2,0,0]}],
+"meshes":[{"name":"tri","primitives":[{"attributes":{"POSITION":0}}]}],
+"accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],
+"bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36}],
+"buffers":[{"byteLength":36}]}"#;
+    let mut json = json.as_bytes().to_vec();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::new();
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+#[test]
+fn glb_nodes_are_parts_with_transforms() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = load(&write(dir.path(), "two.glb", &glb_two_nodes())).unwrap();
+    assert_eq!(obj.mesh.part_names, vec!["left", "right"]);
+    assert_eq!(obj.mesh.faces.len(), 2);
+    let right_face = obj.mesh.faces[1];
+    let xs: Vec<f64> = right_face.iter().map(|&i| obj.mesh.vertices[i as usize].x).collect();
+    let min_x = xs.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!((min_x - 2.0).abs() < 1e-12, "translation applied: {xs:?}");
+}
