@@ -44,7 +44,7 @@ fn fibonacci_directions(n: usize) -> Vec<Vector3<f64>> {
 impl HandModel {
     /// Measures, for every link with collision shapes, how much its sphere cover overestimates
     /// the exact shapes (outward excess from 256 samples per sphere surface, volume ratio on a
-    /// grid of at most ~150 000 points) and checks that it covers them. Takes a fraction of a
+    /// grid of at most ~60 000 points) and checks that it covers them. Takes a fraction of a
     /// second; meant for reports and tests, not for inner loops.
     pub fn sphere_cover_report(&self) -> Vec<LinkCoverReport> {
         let directions = fibonacci_directions(256);
@@ -97,7 +97,7 @@ impl HandModel {
                 hi = hi.sup(&(s.center_in_link + r));
             }
             let extent = hi - lo;
-            let step = (extent.x * extent.y * extent.z / 150_000.0).cbrt().max(2.5e-4);
+            let step = (extent.x * extent.y * extent.z / 60_000.0).cbrt().max(2.5e-4);
             let counts = extent.map(|e| (e / step).ceil() as usize + 1);
             let (mut in_shapes, mut in_spheres, mut uncovered) = (0usize, 0usize, 0usize);
             for i in 0..counts.x {

@@ -184,4 +184,14 @@ pub enum HandError {
         /// The length given.
         got: usize,
     },
+    /// A link sits below more joints than the compact Jacobian stores.
+    #[error("link `{link}` is moved by {joints} joints, more than the supported {max}")]
+    ChainTooLong {
+        /// The link.
+        link: String,
+        /// Its chain length.
+        joints: usize,
+        /// [`crate::MAX_CHAIN`].
+        max: usize,
+    },
 }

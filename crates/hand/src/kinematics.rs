@@ -79,7 +79,8 @@ impl HandModel {
     /// Writes the Jacobian of a point fixed on `link` into rows `row .. row + 3` of `out`
     /// (which must have `6 + num_joints` columns and at least `row + 3` rows). Only the
     /// columns of the palm and of the link's chain are written: the caller zeroes `out` once
-    /// beforehand. This is the batched form used by the optimiser's inner loop.
+    /// beforehand. For the optimiser's inner loop prefer the compact
+    /// [`HandModel::point_jacobian_sparse`], which skips the zero columns.
     pub fn point_jacobian_rows(
         &self,
         kin: &Kinematics,
@@ -88,28 +89,7 @@ impl HandModel {
         out: &mut DMatrix<f64>,
         row: usize,
     ) {
-        let p = kin.link_in_world[link] * point_in_link;
-        let t = kin.link_in_world[0].translation.vector;
-        let d = p.coords - t;
-        // Translation block: identity.
-        out[(row, 0)] = 1.0;
-        out[(row + 1, 1)] = 1.0;
-        out[(row + 2, 2)] = 1.0;
-        // Rotation block: columns e_k × d, i.e. −[d]×.
-        out[(row + 1, 3)] = -d.z;
-        out[(row + 2, 3)] = d.y;
-        out[(row, 4)] = d.z;
-        out[(row + 2, 4)] = -d.x;
-        out[(row, 5)] = -d.y;
-        out[(row + 1, 5)] = d.x;
-        for &j in self.chain_joints(link) {
-            let anchor = kin.link_in_world[self.joint_link[j]].translation.vector;
-            let v = kin.joint_axis_in_world[j].cross(&(p.coords - anchor));
-            let c = 6 + j;
-            out[(row, c)] = v.x;
-            out[(row + 1, c)] = v.y;
-            out[(row + 2, c)] = v.z;
-        }
+        self.point_jacobian_sparse(kin, link, point_in_link).write_dense_rows(out, row);
     }
 
     /// Jacobians of every collision-sphere centre, stacked: `out` becomes
@@ -125,5 +105,18 @@ impl HandModel {
         for (i, s) in self.spheres.iter().enumerate() {
             self.point_jacobian_rows(kin, s.link, &s.center_in_link, out, 3 * i);
         }
+    }
+
+    /// Compact Jacobians of every collision-sphere centre into `out` (cleared first; no
+    /// allocation once it has the capacity), in [`HandModel::collision_spheres`] order.
+    pub fn sphere_jacobians_sparse_into(
+        &self,
+        kin: &Kinematics,
+        out: &mut Vec<crate::PointJacobian>,
+    ) {
+        out.clear();
+        out.extend(
+            self.spheres.iter().map(|s| self.point_jacobian_sparse(kin, s.link, &s.center_in_link)),
+        );
     }
 }

@@ -26,6 +26,7 @@ mod builtin;
 mod coverage;
 mod description;
 mod error;
+mod jacobian;
 mod kinematics;
 mod loader;
 mod model;
@@ -41,6 +42,7 @@ pub use parry3d_f64;
 pub use builtin::SHADOW_RIGHT_TOML;
 pub use coverage::LinkCoverReport;
 pub use error::HandError;
+pub use jacobian::{PointJacobian, MAX_CHAIN};
 pub use model::HandModel;
 pub use pose::NamedJoints;
 pub use types::{

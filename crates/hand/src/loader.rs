@@ -309,6 +309,13 @@ fn build(d: HandDescription) -> Result<HandModel, HandError> {
             cur = links[c].parent;
         }
         joints.reverse();
+        if joints.len() > crate::MAX_CHAIN {
+            return Err(HandError::ChainTooLong {
+                link: links[i].name.clone(),
+                joints: joints.len(),
+                max: crate::MAX_CHAIN,
+            });
+        }
         chain.extend(joints);
         chain_start.push(chain.len());
     }

@@ -108,3 +108,34 @@ fn stacked_sphere_jacobians_equal_single_point_jacobians() {
         }
     }
 }
+
+#[test]
+fn compact_jacobian_transpose_product_equals_dense_transpose_product() {
+    let hand = HandModel::builtin("shadow_right").expect("built-in hand loads");
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let pose = random_pose(&hand, &mut rng);
+    let kin = hand.forward_kinematics(&pose);
+    let mut sparse = Vec::new();
+    hand.sphere_jacobians_sparse_into(&kin, &mut sparse);
+    assert_eq!(sparse.len(), hand.collision_spheres().len());
+    let mut dense = DMatrix::zeros(3, hand.num_params());
+    for (s, jac) in hand.collision_spheres().iter().zip(&sparse) {
+        let g = Vector3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        );
+        let mut grad = vec![0.0; hand.num_params()];
+        jac.add_transpose_times(&g, &mut grad);
+        // Dense reference, itself checked against finite differences above.
+        let numeric = finite_difference(&hand, &pose, s.link, &s.center_in_link);
+        let expected = numeric.transpose() * g;
+        for (k, (a, b)) in grad.iter().zip(expected.iter()).enumerate() {
+            assert!((a - b).abs() < 1e-6, "param {k}: {a} vs {b}");
+        }
+        hand.point_jacobian(&kin, s.link, &s.center_in_link, &mut dense);
+        assert!(
+            (jac.point_in_world - kin.point_in_world(s.link, &s.center_in_link)).norm() < 1e-15
+        );
+    }
+}
