@@ -1,0 +1,58 @@
+//! Hot paths of synthesis: one energy + gradient evaluation of a wrap grasp on the example mug's
+//! handle (FK, all terms, pull-back), and the force QP (active set vs clarabel).
+//!
+//! `cargo bench -p dexgrasp-synth --bench energy -- --warm-up-time 1 --measurement-time 3`
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use dexgrasp_hand::{HandModel, Style};
+use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig};
+use dexgrasp_synth::energy::fc::wrench_columns;
+use dexgrasp_synth::energy::fc_clarabel::solve_forces_clarabel;
+use dexgrasp_synth::energy::fc_qp::solve_forces;
+use dexgrasp_synth::{to_state, SynthConfig, SynthSetup};
+use nalgebra::{Point3, Vector3};
+
+fn bench_energy(c: &mut Criterion) {
+    let loaded = LoadedObject {
+        category: "mug".into(),
+        mesh: examples::mug(),
+        real_size: None,
+        label_checksum: None,
+        repairs: Vec::new(),
+    };
+    let object = prepare(loaded, &PrepareConfig::default()).expect("the example mug prepares");
+    let hand = HandModel::builtin("shadow_right").expect("built-in hand");
+    let part = object.part_index("handle").expect("the mug has a handle");
+    let config = SynthConfig::default();
+    for style in [Style::Wrap, Style::Pinch] {
+        let setup = SynthSetup::new(&object, &hand, part, style, &config).expect("setup");
+        let state = to_state(&setup.initial_pose(0, 3));
+        let mut problem = setup.problem().expect("problem");
+        let mut grad = vec![0.0; state.dim()];
+        c.bench_function(&format!("energy_and_gradient_{style}"), |b| {
+            b.iter(|| {
+                grad.iter_mut().for_each(|g| *g = 0.0);
+                black_box(problem.terms(black_box(&state), true, Some(&mut grad)))
+            })
+        });
+    }
+    // A 7-contact set like a wrap grasp's, around a 3 cm cylinder.
+    let points: Vec<Point3<f64>> = (0..7)
+        .map(|i| {
+            let a = i as f64 * 0.9;
+            Point3::new(0.03 * a.cos(), 0.03 * a.sin(), 0.01 * i as f64)
+        })
+        .collect();
+    let normals: Vec<Vector3<f64>> =
+        points.iter().map(|p| -Vector3::new(p.x, p.y, 0.2 * p.z).normalize()).collect();
+    let (cols, n) = wrench_columns(&points, &normals, &Point3::origin());
+    c.bench_function("force_qp_active_set_7", |b| {
+        b.iter(|| black_box(solve_forces(black_box(&cols[..n]))))
+    });
+    c.bench_function("force_qp_clarabel_7", |b| {
+        b.iter(|| black_box(solve_forces_clarabel(black_box(&cols[..n]))))
+    });
+}
+
+criterion_group!(benches, bench_energy);
+criterion_main!(benches);

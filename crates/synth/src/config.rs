@@ -1,0 +1,289 @@
+//! [`SynthConfig`]: every weight, threshold, step size and jitter range of the synthesis, in one
+//! serialisable struct whose hash is recorded with every candidate.
+//!
+//! Units: metres for lengths, radians for angles; energies are dimensionless sums whose terms
+//! carry the units stated on each weight.
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::SynthError;
+
+/// Energy weights and thresholds (DexVLG paper §4.3 and appendix A, the total
+/// `E = w_fc·E_fc + w_bar·E_bar + w_dis·E_dis + w_reg·(w_limit·E_limit + w_pen·E_pen + w_spen·E_spen + w_dir·E_dir)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnergyConfig {
+    /// Weight of the force-closure residual (dimensionless; the residual mixes unit forces and
+    /// torques in metres about the target part's box centre).
+    pub w_fc: f64,
+    /// Weight of the part barrier (its values are in m², see [`crate::energy::barrier`]).
+    pub w_bar: f64,
+    /// Weight of the distance term (per metre).
+    pub w_dis: f64,
+    /// Weight of the regularisation group (limits, penetration, self-penetration, direction).
+    pub w_reg: f64,
+    /// Weight of the joint-limit violation (per radian).
+    pub w_limit: f64,
+    /// Weight of the hand–object sphere penetration (per metre).
+    pub w_pen: f64,
+    /// Weight of the self-penetration between non-adjacent links' spheres (per metre).
+    pub w_spen: f64,
+    /// Weight of the contact-direction term (dimensionless).
+    pub w_dir: f64,
+    /// Weight of the palm term inside `E_dis`.
+    pub w_palm: f64,
+    /// Target palm distance from the object `d₀` in `E_dis`, metres (the issue's 1 cm).
+    pub palm_distance: f64,
+    /// Barrier threshold `d_thr`: samples of other parts farther than this from a fingertip
+    /// cost nothing, metres.
+    pub barrier_threshold: f64,
+    /// `τ_FC`: the QP force residual is used only below this (same units as `E_fc`).
+    pub tau_fc: f64,
+    /// `τ_f`: ... and only when every force magnitude is at least this (forces are scaled so the
+    /// largest is 1).
+    pub tau_f: f64,
+    /// Re-solve the force QP every this many iterations and hold the forces fixed in between
+    /// (BODex re-solves every 5); 1 re-solves every iteration.
+    pub fc_resolve_every: u32,
+}
+
+impl Default for EnergyConfig {
+    fn default() -> Self {
+        Self {
+            w_fc: 1.0,
+            w_bar: 500.0,
+            w_dis: 100.0,
+            w_reg: 1.0,
+            w_limit: 10.0,
+            w_pen: 300.0,
+            w_spen: 100.0,
+            w_dir: 0.2,
+            w_palm: 1.0,
+            palm_distance: 0.01,
+            barrier_threshold: 0.02,
+            tau_fc: 0.3,
+            tau_f: 0.05,
+            fc_resolve_every: 1,
+        }
+    }
+}
+
+/// The optimiser's budget and step sizes (Adam on the palm pose's tangent space and the joints,
+/// see [`crate::optim`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OptimConfig {
+    /// Fixed iteration budget per initial pose.
+    pub iterations: u32,
+    /// Initial Adam step of the palm translation, metres.
+    pub lr_translation: f64,
+    /// Initial Adam step of the palm rotation increment, radians.
+    pub lr_rotation: f64,
+    /// Initial Adam step of each joint, radians.
+    pub lr_joints: f64,
+    /// The step sizes decay exponentially to this fraction of their initial value at the last iteration.
+    pub lr_final_fraction: f64,
+    /// Adam first-moment decay.
+    pub beta1: f64,
+    /// Adam second-moment decay.
+    pub beta2: f64,
+    /// Early stop: stop when the best energy improved by less than this (relative) over the last
+    /// `early_stop_window` iterations. 0 disables early stopping.
+    pub early_stop_tol: f64,
+    /// Window of the early-stop test, iterations.
+    pub early_stop_window: u32,
+}
+
+impl Default for OptimConfig {
+    fn default() -> Self {
+        Self {
+            iterations: 200,
+            lr_translation: 0.002,
+            lr_rotation: 0.02,
+            lr_joints: 0.04,
+            lr_final_fraction: 0.1,
+            beta1: 0.9,
+            beta2: 0.99,
+            early_stop_tol: 0.0,
+            early_stop_window: 20,
+        }
+    }
+}
+
+/// Part-aware initial poses (DexVLG appendix, "Aligning initial palm poses with part geometry").
+/// The paper leaves these distances and ranges open; these are our choices.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InitConfig {
+    /// Minimum |cos| between a sample's normal and the principal direction for a lid-like grasp point.
+    pub align_cos: f64,
+    /// Maximum |cos| between a sample's normal and the principal direction for the other categories.
+    pub perpendicular_cos: f64,
+    /// Distance of the palm contact point from the grasp point along its normal, metres: drawn
+    /// uniformly from `[retreat_min, retreat_max]`.
+    pub retreat_min: f64,
+    /// Upper end of the retreat range, metres.
+    pub retreat_max: f64,
+    /// Sideways jitter of the palm in the tangent plane, uniform in `±sideways_jitter`, metres.
+    pub sideways_jitter: f64,
+    /// Rotation jitter about each palm axis, uniform in `±rotation_jitter`, radians.
+    pub rotation_jitter: f64,
+    /// Joint jitter around the style's canonical configuration, uniform in `±joint_jitter`, radians.
+    pub joint_jitter: f64,
+    /// Number of uniform rotations about the principal direction for lid-like parts (the paper's 24).
+    pub lid_rotations: u32,
+}
+
+impl Default for InitConfig {
+    fn default() -> Self {
+        Self {
+            align_cos: 0.9,
+            perpendicular_cos: 0.3,
+            retreat_min: 0.015,
+            retreat_max: 0.03,
+            sideways_jitter: 0.01,
+            rotation_jitter: 0.1,
+            joint_jitter: 0.1,
+            lid_rotations: 24,
+        }
+    }
+}
+
+/// Everything that shapes a synthesis run besides the object, part, style, indices and seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct SynthConfig {
+    /// Energy weights and thresholds.
+    pub energy: EnergyConfig,
+    /// Optimiser budget and steps.
+    pub optim: OptimConfig,
+    /// Initial-pose distances and jitter.
+    pub init: InitConfig,
+}
+
+/// Default number of initial poses per part per style (the paper's 5000).
+pub const DEFAULT_INITS: u64 = 5000;
+
+impl SynthConfig {
+    /// A stable hash of the configuration: SHA-256 of its canonical JSON (fields in declaration
+    /// order, shortest round-trip floats), first 16 hex digits.
+    pub fn config_hash(&self) -> String {
+        // Serialising a plain struct of numbers cannot fail.
+        let json = serde_json::to_vec(self).unwrap_or_default();
+        let digest = Sha256::digest(&json);
+        hex::encode(&digest[..8])
+    }
+
+    /// Checks every value is in its valid range.
+    pub fn validate(&self) -> Result<(), SynthError> {
+        let e = &self.energy;
+        let o = &self.optim;
+        let i = &self.init;
+        let nonneg = [
+            ("energy.w_fc", e.w_fc),
+            ("energy.w_bar", e.w_bar),
+            ("energy.w_dis", e.w_dis),
+            ("energy.w_reg", e.w_reg),
+            ("energy.w_limit", e.w_limit),
+            ("energy.w_pen", e.w_pen),
+            ("energy.w_spen", e.w_spen),
+            ("energy.w_dir", e.w_dir),
+            ("energy.w_palm", e.w_palm),
+            ("energy.palm_distance", e.palm_distance),
+            ("energy.tau_fc", e.tau_fc),
+            ("energy.tau_f", e.tau_f),
+            ("optim.lr_translation", o.lr_translation),
+            ("optim.lr_rotation", o.lr_rotation),
+            ("optim.lr_joints", o.lr_joints),
+            ("optim.early_stop_tol", o.early_stop_tol),
+            ("init.retreat_min", i.retreat_min),
+            ("init.sideways_jitter", i.sideways_jitter),
+            ("init.rotation_jitter", i.rotation_jitter),
+            ("init.joint_jitter", i.joint_jitter),
+        ];
+        for (name, value) in nonneg {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(SynthError::InvalidConfig(format!(
+                    "{name} = {value} must be finite and ≥ 0"
+                )));
+            }
+        }
+        let unit = [
+            ("optim.beta1", o.beta1),
+            ("optim.beta2", o.beta2),
+            ("init.align_cos", i.align_cos),
+            ("init.perpendicular_cos", i.perpendicular_cos),
+        ];
+        for (name, value) in unit {
+            if !(0.0..1.0).contains(&value) {
+                return Err(SynthError::InvalidConfig(format!(
+                    "{name} = {value} must lie in [0, 1)"
+                )));
+            }
+        }
+        if !(e.barrier_threshold.is_finite() && e.barrier_threshold > 0.0) {
+            return Err(SynthError::InvalidConfig(format!(
+                "energy.barrier_threshold = {} must be > 0",
+                e.barrier_threshold
+            )));
+        }
+        if !(o.lr_final_fraction > 0.0 && o.lr_final_fraction <= 1.0) {
+            return Err(SynthError::InvalidConfig(format!(
+                "optim.lr_final_fraction = {} must lie in (0, 1]",
+                o.lr_final_fraction
+            )));
+        }
+        if e.fc_resolve_every == 0 || o.early_stop_window == 0 || i.lid_rotations == 0 {
+            return Err(SynthError::InvalidConfig(
+                "energy.fc_resolve_every, optim.early_stop_window and init.lid_rotations must be ≥ 1".into(),
+            ));
+        }
+        if !(i.retreat_max.is_finite() && i.retreat_max >= i.retreat_min) {
+            return Err(SynthError::InvalidConfig(format!(
+                "init.retreat_max = {} must be ≥ init.retreat_min = {}",
+                i.retreat_max, i.retreat_min
+            )));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hash_is_stable_across_serde_round_trips_and_changes_with_values() {
+        let config = SynthConfig::default();
+        let json = serde_json::to_string(&config).unwrap();
+        let back: SynthConfig = serde_json::from_str(&json).unwrap();
+        assert_eq!(config.config_hash(), back.config_hash());
+        assert_eq!(config.config_hash().len(), 16);
+        let mut other = config.clone();
+        other.energy.w_fc = 2.0;
+        assert_ne!(config.config_hash(), other.config_hash());
+    }
+
+    #[test]
+    fn partial_config_fills_defaults_and_unknown_fields_are_rejected() {
+        let partial: SynthConfig = serde_json::from_str(r#"{"optim":{"iterations":7}}"#).unwrap();
+        assert_eq!(partial.optim.iterations, 7);
+        assert_eq!(partial.energy, EnergyConfig::default());
+        assert!(serde_json::from_str::<SynthConfig>(r#"{"optim":{"iters":7}}"#).is_err());
+    }
+
+    #[test]
+    fn defaults_validate_and_bad_values_are_rejected() {
+        assert!(SynthConfig::default().validate().is_ok());
+        let mut bad = SynthConfig::default();
+        bad.energy.w_pen = -1.0;
+        assert!(matches!(bad.validate(), Err(SynthError::InvalidConfig(_))));
+        let mut bad = SynthConfig::default();
+        bad.init.retreat_max = 0.0;
+        assert!(bad.validate().is_err());
+        let mut bad = SynthConfig::default();
+        bad.energy.fc_resolve_every = 0;
+        assert!(bad.validate().is_err());
+    }
+}

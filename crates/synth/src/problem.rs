@@ -1,0 +1,383 @@
+//! The total grasp energy of one hand pose against one object part, with its analytic gradient
+//! (DexVLG paper §4.3 and appendix A):
+//!
+//! `E = w_fc·E_fc + w_bar·E_bar + w_dis·E_dis + w_reg·(w_limit·E_limit + w_pen·E_pen + w_spen·E_spen + w_dir·E_dir)`.
+//!
+//! **Contacts.** Each of the style's contact candidates `xᵢ` (hand crate) is paired with the
+//! object's surface through the signed-distance field: its distance `d(xᵢ)` and the inward
+//! normal `cᵢ = −∇d(xᵢ)/‖∇d(xᵢ)‖`, the direction a finger at the nearest surface point
+//! pushes. `cᵢ` moves with `xᵢ` through the field's curvature; that dependence is part of the
+//! gradient via [`ObjectField::normal_jacobian`] (exact for analytic fields, central differences
+//! of the interpolated gradient over half a grid cell for the SDF grid). The digit
+//! candidates are the "fingertips" of `E_dis` and `E_bar`; the palm candidates carry the palm
+//! term of `E_dis`.
+//!
+//! **Gradient.** Every term's gradient with respect to world points (contacts, sphere centres)
+//! and link-fixed directions (front normals) is pulled back to the parameters
+//! `[t (3), ω (3), q (n)]` without forming Jacobians: per link, the point gradients `g` are
+//! summed into a force `F = Σ g` and a moment `M = Σ p × g` (plus `N × g_N` for a direction
+//! `N`), then `∂E/∂t = ΣF`, `∂E/∂ω = ΣM − t × ΣF` and `∂E/∂qⱼ = aⱼ · Σ_{links below j} (M − oⱼ × F)`,
+//! with `aⱼ`, `oⱼ` joint `j`'s world axis and anchor — the transpose of the hand crate's
+//! geometric point Jacobian (`∂p/∂ω = −[p − t]×`, `∂p/∂qⱼ = aⱼ × (p − oⱼ)`) applied to all
+//! points at once.
+
+use dexgrasp_hand::{ContactCandidate, Finger, HandModel, HandPose, Kinematics};
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::config::EnergyConfig;
+use crate::energy::barrier::BarrierField;
+use crate::energy::direction::direction_energy;
+use crate::energy::distance::{distance_energy, DistanceSample};
+use crate::energy::fc::{fc_energy, fc_forces};
+use crate::energy::fc_qp::{ForceSolution, MAX_CONTACTS};
+use crate::energy::limit::limit_energy;
+use crate::energy::penetration::penetration_energy;
+use crate::energy::self_penetration::self_penetration_energy;
+use crate::optim::{Objective, PoseState};
+use crate::SynthError;
+
+/// A signed-distance field of the object: metres, positive outside.
+pub trait ObjectField: Sync {
+    /// Signed distance at `p` (m) and its gradient.
+    fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>);
+
+    /// `∂n/∂p` of the unit outward normal `n = ∇d/‖∇d‖` at `p` (per metre). The default takes
+    /// central differences of `n` with step [`ObjectField::normal_step`].
+    fn normal_jacobian(&self, p: &Point3<f64>) -> Matrix3<f64> {
+        let h = self.normal_step();
+        let normal = |q: Point3<f64>| {
+            self.distance_with_gradient(&q).1.try_normalize(1e-12).unwrap_or_else(Vector3::zeros)
+        };
+        let mut jacobian = Matrix3::zeros();
+        for a in 0..3 {
+            let mut offset = Vector3::zeros();
+            offset[a] = h;
+            let column = (normal(p + offset) - normal(p - offset)) / (2.0 * h);
+            jacobian.set_column(a, &column);
+        }
+        jacobian
+    }
+
+    /// Step of the default [`ObjectField::normal_jacobian`], metres.
+    fn normal_step(&self) -> f64 {
+        1e-4
+    }
+}
+
+impl ObjectField for dexgrasp_mesh::SdfGrid {
+    fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+        self.eval_with_gradient(p)
+    }
+
+    /// Half a grid cell: the trilinear gradient is piecewise, so this differences across cells
+    /// and gives a smoothed curvature.
+    fn normal_step(&self) -> f64 {
+        0.5 * self.spacing
+    }
+}
+
+/// The value of every energy term at one pose (each unweighted), and the weighted total.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct EnergyTerms {
+    /// The weighted total `E`.
+    pub total: f64,
+    /// `E_fc` (dimensionless).
+    pub fc: f64,
+    /// `E_bar` (m²).
+    pub bar: f64,
+    /// `E_dis` (m).
+    pub dis: f64,
+    /// `E_pen` (m).
+    pub pen: f64,
+    /// `E_spen` (m).
+    pub spen: f64,
+    /// `E_limit` (rad).
+    pub limit: f64,
+    /// `E_dir` (dimensionless).
+    pub dir: f64,
+}
+
+impl EnergyTerms {
+    /// `(name, value)` pairs in record order: `total`, then the terms.
+    pub fn named(&self) -> [(&'static str, f64); 8] {
+        [
+            ("total", self.total),
+            ("fc", self.fc),
+            ("bar", self.bar),
+            ("dis", self.dis),
+            ("pen", self.pen),
+            ("spen", self.spen),
+            ("limit", self.limit),
+            ("dir", self.dir),
+        ]
+    }
+}
+
+/// The energy of one style's grasp on one part, with reusable scratch buffers (one per thread).
+pub struct GraspProblem<'a, F: ObjectField> {
+    hand: &'a HandModel,
+    field: &'a F,
+    barrier: &'a BarrierField,
+    torque_origin: Point3<f64>,
+    config: EnergyConfig,
+    contacts: Vec<ContactCandidate>,
+    is_tip: Vec<bool>,
+    radii: Vec<f64>,
+    kin: Kinematics,
+    pose: HandPose,
+    forces: ForceSolution,
+    // Per-link pulled-back force and moment (world frame).
+    link_force: Vec<Vector3<f64>>,
+    link_moment: Vec<Vector3<f64>>,
+    centers: Vec<Point3<f64>>,
+    center_samples: Vec<DistanceSample>,
+    d_centers: Vec<Vector3<f64>>,
+    d_spen: Vec<Vector3<f64>>,
+}
+
+impl<'a, F: ObjectField> GraspProblem<'a, F> {
+    /// Sets up the energy of `contacts` (a style's contact candidates) against `field`, with
+    /// the barrier of the other parts' samples and torques taken about `torque_origin`.
+    pub fn new(
+        hand: &'a HandModel,
+        contacts: &[ContactCandidate],
+        field: &'a F,
+        barrier: &'a BarrierField,
+        torque_origin: Point3<f64>,
+        config: &EnergyConfig,
+    ) -> Result<Self, SynthError> {
+        if contacts.is_empty() || contacts.len() > MAX_CONTACTS {
+            return Err(SynthError::UnsupportedHand(format!(
+                "{} contact candidates; the force QP supports 1 to {MAX_CONTACTS}",
+                contacts.len()
+            )));
+        }
+        let spheres = hand.collision_spheres();
+        let n_links = hand.links().len();
+        Ok(Self {
+            hand,
+            field,
+            barrier,
+            torque_origin,
+            config: config.clone(),
+            contacts: contacts.to_vec(),
+            is_tip: contacts.iter().map(|c| c.finger != Finger::Palm).collect(),
+            radii: spheres.iter().map(|s| s.radius).collect(),
+            kin: Kinematics::with_sizes(n_links, hand.num_joints()),
+            pose: HandPose::new(Isometry3::identity(), vec![0.0; hand.num_joints()]),
+            forces: ForceSolution::ones(contacts.len()),
+            link_force: vec![Vector3::zeros(); n_links],
+            link_moment: vec![Vector3::zeros(); n_links],
+            centers: vec![Point3::origin(); spheres.len()],
+            center_samples: vec![
+                DistanceSample { distance: 0.0, gradient: Vector3::zeros() };
+                spheres.len()
+            ],
+            d_centers: vec![Vector3::zeros(); spheres.len()],
+            d_spen: vec![Vector3::zeros(); spheres.len()],
+        })
+    }
+
+    /// The forces `E_fc` currently uses (refreshed by [`GraspProblem::terms`] when asked).
+    pub fn forces(&self) -> &ForceSolution {
+        &self.forces
+    }
+
+    /// Every term at `state`; re-solves the force QP first when `refresh_forces`, and adds the
+    /// gradient of the total into `grad` (length `6 + num_joints`) when given.
+    pub fn terms(
+        &mut self,
+        state: &PoseState,
+        refresh_forces: bool,
+        grad: Option<&mut [f64]>,
+    ) -> EnergyTerms {
+        let c = self.config.clone();
+        self.pose.palm_in_object =
+            Isometry3::from_parts(Translation3::from(state.translation), state.rotation);
+        self.pose.joints.clone_from(&state.joints);
+        self.hand.forward_kinematics_into(&self.pose, &mut self.kin);
+        let want_grad = grad.is_some();
+        if want_grad {
+            self.link_force.iter_mut().for_each(|v| *v = Vector3::zeros());
+            self.link_moment.iter_mut().for_each(|v| *v = Vector3::zeros());
+        }
+
+        // Contacts: world points, link front normals, distances and inward object normals.
+        let n = self.contacts.len();
+        let mut points = [Point3::origin(); MAX_CONTACTS];
+        let mut link_normals = [Vector3::zeros(); MAX_CONTACTS];
+        let mut contact_normals = [Vector3::zeros(); MAX_CONTACTS];
+        let mut samples =
+            [DistanceSample { distance: 0.0, gradient: Vector3::zeros() }; MAX_CONTACTS];
+        for (i, contact) in self.contacts.iter().enumerate() {
+            let link_in_world = &self.kin.link_in_world[contact.link];
+            points[i] = link_in_world * contact.point_in_link;
+            link_normals[i] = link_in_world.rotation * contact.normal_in_link.into_inner();
+            let (distance, gradient) = self.field.distance_with_gradient(&points[i]);
+            samples[i] = DistanceSample { distance, gradient };
+            let norm = gradient.norm();
+            contact_normals[i] = if norm > 1e-12 { -gradient / norm } else { link_normals[i] };
+        }
+
+        // E_fc.
+        if refresh_forces {
+            self.forces = fc_forces(
+                &points[..n],
+                &contact_normals[..n],
+                &self.torque_origin,
+                c.tau_fc,
+                c.tau_f,
+            );
+        }
+        let mut d_points = [Vector3::zeros(); MAX_CONTACTS];
+        let mut d_contact_normals = [Vector3::zeros(); MAX_CONTACTS];
+        let e_fc = fc_energy(
+            &points[..n],
+            &contact_normals[..n],
+            &self.torque_origin,
+            self.forces.forces(),
+            &mut d_points[..n],
+            &mut d_contact_normals[..n],
+        );
+        let mut g_points = [Vector3::zeros(); MAX_CONTACTS];
+        for i in 0..n {
+            g_points[i] = c.w_fc * d_points[i];
+        }
+
+        // E_dis and E_bar on the fingertips, the palm term on the palm points.
+        let mut e_dis = 0.0;
+        let mut e_bar = 0.0;
+        for i in 0..n {
+            let mut d = [Vector3::zeros()];
+            if self.is_tip[i] {
+                e_dis += distance_energy(&samples[i..=i], &[], 0.0, 0.0, &mut d, &mut []);
+                let mut g_bar = Vector3::zeros();
+                e_bar += self.barrier.eval(&points[i], &mut g_bar);
+                g_points[i] += c.w_bar * g_bar;
+            } else {
+                e_dis += distance_energy(
+                    &[],
+                    &samples[i..=i],
+                    c.w_palm,
+                    c.palm_distance,
+                    &mut [],
+                    &mut d,
+                );
+            }
+            g_points[i] += c.w_dis * d[0];
+        }
+
+        // E_dir, gradient with respect to the link normals.
+        let mut d_link_normals = [Vector3::zeros(); MAX_CONTACTS];
+        let e_dir =
+            direction_energy(&contact_normals[..n], &link_normals[..n], &mut d_link_normals[..n]);
+        if want_grad {
+            // cᵢ = −n(xᵢ): ∂E/∂xᵢ += −(∂n/∂x)ᵀ ∂E/∂cᵢ, with ∂E_dir/∂cᵢ = −Nᵢ.
+            for i in 0..n {
+                let d_c = c.w_fc * d_contact_normals[i] - c.w_reg * c.w_dir * link_normals[i];
+                let jacobian = self.field.normal_jacobian(&points[i]);
+                g_points[i] -= jacobian.transpose() * d_c;
+            }
+        }
+
+        // E_pen and E_spen on the collision spheres.
+        for (k, sphere) in self.hand.collision_spheres().iter().enumerate() {
+            self.centers[k] = self.kin.link_in_world[sphere.link] * sphere.center_in_link;
+            let (distance, gradient) = self.field.distance_with_gradient(&self.centers[k]);
+            self.center_samples[k] = DistanceSample { distance, gradient };
+        }
+        let e_pen = penetration_energy(&self.center_samples, &self.radii, &mut self.d_centers);
+        let w_pen = c.w_reg * c.w_pen;
+        let w_spen = c.w_reg * c.w_spen;
+        self.d_spen.iter_mut().for_each(|d| *d = Vector3::zeros());
+        let e_spen = self_penetration_energy(
+            &self.centers,
+            &self.radii,
+            self.hand.self_collision_pairs(),
+            &mut self.d_spen,
+        );
+
+        // E_limit.
+        let n_joints = self.hand.num_joints();
+        let mut d_joints = vec![0.0; if want_grad { n_joints } else { 0 }];
+        let e_limit = if want_grad {
+            limit_energy(&state.joints, self.hand.joint_limits(), &mut d_joints)
+        } else {
+            let mut scratch = vec![0.0; n_joints];
+            limit_energy(&state.joints, self.hand.joint_limits(), &mut scratch)
+        };
+
+        let total = c.w_fc * e_fc
+            + c.w_bar * e_bar
+            + c.w_dis * e_dis
+            + c.w_reg
+                * (c.w_limit * e_limit + c.w_pen * e_pen + c.w_spen * e_spen + c.w_dir * e_dir);
+        let terms = EnergyTerms {
+            total,
+            fc: e_fc,
+            bar: e_bar,
+            dis: e_dis,
+            pen: e_pen,
+            spen: e_spen,
+            limit: e_limit,
+            dir: e_dir,
+        };
+
+        if let Some(grad) = grad {
+            for i in 0..n {
+                let link = self.contacts[i].link;
+                self.add_point_gradient(link, &points[i], &g_points[i]);
+                // A link-fixed direction N moves as ω × N: a pure moment N × g_N.
+                let g_n = c.w_reg * c.w_dir * d_link_normals[i];
+                self.link_moment[link] += link_normals[i].cross(&g_n);
+            }
+            for (k, sphere) in self.hand.collision_spheres().iter().enumerate() {
+                let g = w_pen * self.d_centers[k] + w_spen * self.d_spen[k];
+                if g != Vector3::zeros() {
+                    let center = self.centers[k];
+                    self.add_point_gradient(sphere.link, &center, &g);
+                }
+            }
+            self.pull_back(&state.translation, grad);
+            for (j, d) in d_joints.iter().enumerate() {
+                grad[6 + j] += c.w_reg * c.w_limit * d;
+            }
+        }
+        terms
+    }
+
+    fn add_point_gradient(&mut self, link: usize, point: &Point3<f64>, g: &Vector3<f64>) {
+        self.link_force[link] += g;
+        self.link_moment[link] += point.coords.cross(g);
+    }
+
+    /// Pulls the per-link forces and moments back to `[t, ω, q]` (module docs).
+    fn pull_back(&self, palm_origin: &Vector3<f64>, grad: &mut [f64]) {
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        for (link, (f, m)) in self.link_force.iter().zip(&self.link_moment).enumerate() {
+            force += f;
+            moment += m;
+            if *f == Vector3::zeros() && *m == Vector3::zeros() {
+                continue;
+            }
+            for &j in self.hand.chain_joints(link) {
+                let anchor = self.kin.link_in_world[self.hand.joint_link(j)].translation.vector;
+                grad[6 + j] += self.kin.joint_axis_in_world[j].dot(&(m - anchor.cross(f)));
+            }
+        }
+        let rotation = moment - palm_origin.cross(&force);
+        for a in 0..3 {
+            grad[a] += force[a];
+            grad[3 + a] += rotation[a];
+        }
+    }
+}
+
+impl<F: ObjectField> Objective for GraspProblem<'_, F> {
+    fn evaluate(&mut self, state: &PoseState, iteration: u32, grad: &mut [f64]) -> f64 {
+        let refresh = iteration % self.config.fc_resolve_every.max(1) == 0;
+        self.terms(state, refresh, Some(grad)).total
+    }
+}

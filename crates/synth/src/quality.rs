@@ -1,0 +1,72 @@
+//! A quick quality check of candidates before physical validation (issue 4's quality figure):
+//! every style fingertip within 5 mm of the target part's surface, no collision sphere deeper
+//! than 3 mm into the object, and no other part touched.
+//!
+//! "Touching" a part: a collision sphere whose surface is within [`TOUCH_DISTANCE`] of the
+//! object (signed distance of its centre minus its radius) and whose centre is nearest that part.
+//! Fingertips are the style's digit contact candidates (the finger pads). Distances use the exact
+//! queries of the prepared object, not the optimiser's grid.
+
+use dexgrasp_hand::{Finger, HandModel, HandPose, Style};
+use dexgrasp_mesh::PreparedObject;
+use serde::Serialize;
+
+/// Fingertips farther than this from the target part fail, metres.
+pub const TIP_DISTANCE: f64 = 0.005;
+/// Spheres deeper than this into the object fail, metres.
+pub const MAX_PENETRATION: f64 = 0.003;
+/// A sphere closer than this to the surface touches it, metres (DexGraspNet 3.0's 2 mm).
+pub const TOUCH_DISTANCE: f64 = 0.002;
+
+/// The quick check of one pose.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Quality {
+    /// Largest fingertip distance to the target part's surface, metres.
+    pub max_tip_distance: f64,
+    /// Deepest collision-sphere penetration into the object, metres (0 when none).
+    pub max_penetration: f64,
+    /// Whether some sphere touches a part other than the target.
+    pub touches_other_part: bool,
+}
+
+impl Quality {
+    /// All three criteria hold.
+    pub fn passes(&self) -> bool {
+        self.max_tip_distance <= TIP_DISTANCE
+            && self.max_penetration < MAX_PENETRATION
+            && !self.touches_other_part
+    }
+}
+
+/// Checks `pose` against `part` of `object`.
+pub fn assess(
+    object: &PreparedObject,
+    hand: &HandModel,
+    part: usize,
+    style: Style,
+    pose: &HandPose,
+) -> Quality {
+    let kin = hand.forward_kinematics(pose);
+    let max_tip_distance = hand
+        .contact_candidates(style)
+        .iter()
+        .filter(|c| c.finger != Finger::Palm)
+        .map(|c| {
+            object
+                .closest_point_on_part(&kin.point_in_world(c.link, &c.point_in_link), part)
+                .signed_distance
+                .abs()
+        })
+        .fold(0.0, f64::max);
+    let mut max_penetration: f64 = 0.0;
+    let mut touches_other_part = false;
+    for sphere in hand.collision_spheres() {
+        let center = kin.point_in_world(sphere.link, &sphere.center_in_link);
+        let gap = object.signed_distance(&center) - sphere.radius;
+        max_penetration = max_penetration.max(-gap);
+        if gap < TOUCH_DISTANCE && object.nearest_part(&center).0 != part {
+            touches_other_part = true;
+        }
+    }
+    Quality { max_tip_distance, max_penetration, touches_other_part }
+}

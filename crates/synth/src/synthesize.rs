@@ -1,0 +1,169 @@
+//! The public entry point: a shard of initial-pose indices in, optimised candidates out.
+
+use std::ops::Range;
+
+use dexgrasp_hand::{HandModel, HandPose, Style};
+use dexgrasp_mesh::PreparedObject;
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::SynthConfig;
+use crate::energy::barrier::BarrierField;
+use crate::init::{grasp_point_candidates, initial_pose, PalmFrame};
+use crate::optim::{minimise, PoseState};
+use crate::problem::{EnergyTerms, GraspProblem};
+use crate::rng::pose_rng;
+use crate::SynthError;
+
+/// One optimised grasp candidate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Index of its initial pose in the run.
+    pub index: u64,
+    /// Palm pose in the object's normalised frame and joint angles.
+    #[serde(with = "pose_serde")]
+    pub pose: HandPose,
+    /// Final energy terms (forces re-solved at the final pose).
+    pub energy: EnergyTerms,
+    /// Iterations the optimiser ran.
+    pub iterations: u32,
+}
+
+/// Everything a run needs that does not depend on the initial-pose index, built once.
+pub struct SynthSetup<'a> {
+    object: &'a PreparedObject,
+    hand: &'a HandModel,
+    part: usize,
+    style: Style,
+    frame: PalmFrame,
+    barrier: BarrierField,
+    grasp_points: Vec<(Point3<f64>, Vector3<f64>)>,
+    config: SynthConfig,
+}
+
+impl<'a> SynthSetup<'a> {
+    /// Validates the inputs and builds the barrier field and the grasp-point candidates.
+    pub fn new(
+        object: &'a PreparedObject,
+        hand: &'a HandModel,
+        part: usize,
+        style: Style,
+        config: &SynthConfig,
+    ) -> Result<Self, SynthError> {
+        config.validate()?;
+        let target = object
+            .parts
+            .get(part)
+            .ok_or(SynthError::UnknownPart { index: part, count: object.parts.len() })?;
+        let samples: Vec<(Point3<f64>, Vector3<f64>)> =
+            object.samples_of_part(part).map(|s| (s.point, s.normal)).collect();
+        if samples.is_empty() {
+            return Err(SynthError::NoSamplesOnPart { part: target.name.clone() });
+        }
+        let chosen = grasp_point_candidates(target, &samples, &config.init);
+        let grasp_points = chosen.into_iter().map(|i| samples[i]).collect();
+        let outside: Vec<Point3<f64>> =
+            object.samples_outside_part(part).map(|s| s.point).collect();
+        let barrier = BarrierField::new(&outside, config.energy.barrier_threshold);
+        let frame = PalmFrame::new(hand, style);
+        tracing::debug!(part = %target.name, category = target.category.as_str(), "synthesis set up");
+        Ok(Self { object, hand, part, style, frame, barrier, grasp_points, config: config.clone() })
+    }
+
+    /// The initial pose of `index` for `seed`.
+    pub fn initial_pose(&self, seed: u64, index: u64) -> HandPose {
+        let mut rng = pose_rng(seed, index);
+        let pick = rand::Rng::gen_range(&mut rng, 0..self.grasp_points.len());
+        initial_pose(
+            self.hand,
+            self.style,
+            &self.frame,
+            &self.object.parts[self.part],
+            self.grasp_points[pick],
+            index,
+            &mut rng,
+            &self.config.init,
+        )
+    }
+
+    /// A fresh energy evaluator for this part and style.
+    pub fn problem(&self) -> Result<GraspProblem<'_, dexgrasp_mesh::SdfGrid>, SynthError> {
+        GraspProblem::new(
+            self.hand,
+            self.hand.contact_candidates(self.style),
+            self.object.sdf_grid(),
+            &self.barrier,
+            self.object.parts[self.part].obb.center,
+            &self.config.energy,
+        )
+    }
+
+    /// Optimises initial pose `index` of `seed`.
+    pub fn run_one(&self, seed: u64, index: u64) -> Result<Candidate, SynthError> {
+        let start = self.initial_pose(seed, index);
+        let mut problem = self.problem()?;
+        let state = to_state(&start);
+        let outcome = minimise(state, &mut problem, self.hand.joint_limits(), &self.config.optim);
+        let energy = problem.terms(&outcome.best, true, None);
+        Ok(Candidate {
+            index,
+            pose: to_pose(&outcome.best),
+            energy,
+            iterations: outcome.iterations,
+        })
+    }
+}
+
+/// Optimises the initial poses `indices` of a run seeded with `seed`, in parallel on the
+/// current rayon pool, results in index order. The same inputs give byte-identical candidates
+/// whatever the thread count and however the indices are split into shards.
+pub fn synthesize(
+    object: &PreparedObject,
+    hand: &HandModel,
+    part: usize,
+    style: Style,
+    indices: Range<u64>,
+    seed: u64,
+    config: &SynthConfig,
+) -> Result<Vec<Candidate>, SynthError> {
+    let setup = SynthSetup::new(object, hand, part, style, config)?;
+    indices.into_par_iter().map(|i| setup.run_one(seed, i)).collect()
+}
+
+/// The optimisation state of a hand pose.
+pub fn to_state(pose: &HandPose) -> PoseState {
+    PoseState {
+        translation: pose.palm_in_object.translation.vector,
+        rotation: pose.palm_in_object.rotation,
+        joints: pose.joints.clone(),
+    }
+}
+
+/// The hand pose of an optimisation state.
+pub fn to_pose(state: &PoseState) -> HandPose {
+    HandPose::new(
+        Isometry3::from_parts(Translation3::from(state.translation), state.rotation),
+        state.joints.clone(),
+    )
+}
+
+mod pose_serde {
+    use dexgrasp_hand::HandPose;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Plain {
+        palm_in_object: nalgebra::Isometry3<f64>,
+        joints: Vec<f64>,
+    }
+
+    pub fn serialize<S: Serializer>(pose: &HandPose, s: S) -> Result<S::Ok, S::Error> {
+        Plain { palm_in_object: pose.palm_in_object, joints: pose.joints.clone() }.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<HandPose, D::Error> {
+        let plain = Plain::deserialize(d)?;
+        Ok(HandPose::new(plain.palm_in_object, plain.joints))
+    }
+}

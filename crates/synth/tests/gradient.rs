@@ -1,0 +1,169 @@
+//! The total energy's analytic gradient against central finite differences, on an analytic
+//! object (a ball, exact signed distance) with the real Shadow Hand, and each weighted term's
+//! gradient on its own.
+
+use dexgrasp_hand::{HandModel, Style};
+use dexgrasp_synth::config::EnergyConfig;
+use dexgrasp_synth::energy::barrier::BarrierField;
+use dexgrasp_synth::optim::PoseState;
+use dexgrasp_synth::{GraspProblem, ObjectField};
+use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+
+/// A ball of radius `r` at `center`: `d(p) = ‖p − c‖ − r`, exact.
+struct Ball {
+    center: Point3<f64>,
+    radius: f64,
+}
+
+impl ObjectField for Ball {
+    fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+        let v = p - self.center;
+        let n = v.norm();
+        (n - self.radius, v / n.max(1e-12))
+    }
+
+    /// `∂(v/‖v‖)/∂p = (I − n nᵀ)/‖v‖`.
+    fn normal_jacobian(&self, p: &Point3<f64>) -> Matrix3<f64> {
+        let v = p - self.center;
+        let n = v.normalize();
+        (Matrix3::identity() - n * n.transpose()) / v.norm()
+    }
+}
+
+/// The state after a tangent step `delta = [t, ω, q]` (rotation applied on the manifold).
+fn stepped(state: &PoseState, delta: &[f64]) -> PoseState {
+    let mut s = state.clone();
+    s.translation += Vector3::new(delta[0], delta[1], delta[2]);
+    s.rotation =
+        UnitQuaternion::from_scaled_axis(Vector3::new(delta[3], delta[4], delta[5])) * s.rotation;
+    for (q, d) in s.joints.iter_mut().zip(&delta[6..]) {
+        *q += d;
+    }
+    s
+}
+
+/// Checks the analytic gradient at `state` against central differences, forces held fixed.
+fn check_gradient(problem: &mut GraspProblem<'_, Ball>, state: &PoseState, label: &str) -> usize {
+    let dim = state.dim();
+    let mut grad = vec![0.0; dim];
+    problem.terms(state, true, Some(&mut grad));
+    let h = 1e-7;
+    let mut checked = 0;
+    for k in 0..dim {
+        let mut delta = vec![0.0; dim];
+        delta[k] = h;
+        let plus = problem.terms(&stepped(state, &delta), false, None).total;
+        delta[k] = -h;
+        let minus = problem.terms(&stepped(state, &delta), false, None).total;
+        let fd = (plus - minus) / (2.0 * h);
+        let scale = 1.0 + fd.abs().max(grad[k].abs());
+        assert!(
+            (fd - grad[k]).abs() < 2e-4 * scale,
+            "{label}: coordinate {k}: finite difference {fd} vs analytic {}",
+            grad[k]
+        );
+        checked += 1;
+    }
+    checked
+}
+
+fn random_state(hand: &HandModel, style: Style, rng: &mut impl Rng, ball: &Ball) -> PoseState {
+    // Palm 5–8 cm from the ball centre, facing it roughly, joints near the canonical shape.
+    let rotation = UnitQuaternion::from_scaled_axis(Vector3::new(
+        rng.gen_range(-3.0..3.0),
+        rng.gen_range(-3.0..3.0),
+        rng.gen_range(-3.0..3.0),
+    ));
+    let palm_front = rotation * -Vector3::y();
+    let translation = ball.center.coords
+        - palm_front * rng.gen_range(0.05..0.08)
+        - rotation * Vector3::new(0.0, 0.0, 0.05);
+    let mut joints: Vec<f64> =
+        hand.canonical_joints(style).iter().map(|q| q + rng.gen_range(-0.3..0.3)).collect();
+    // Push a few joints past their limits so E_limit is active too.
+    joints[0] = hand.joint_limits()[0].1 + 0.05;
+    PoseState { translation, rotation, joints }
+}
+
+#[test]
+fn total_gradient_matches_central_differences_on_a_ball() {
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let ball = Ball { center: Point3::new(0.01, -0.02, 0.03), radius: 0.045 };
+    // Barrier samples: a ring of "other part" points around the ball's equator.
+    let others: Vec<Point3<f64>> = (0..400)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / 400.0;
+            ball.center + Vector3::new(a.cos(), a.sin(), 0.0) * ball.radius
+        })
+        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+    let mut checked = 0;
+    for style in [Style::Wrap, Style::Pinch] {
+        for weights in 0..3 {
+            let mut config = EnergyConfig { barrier_threshold: 0.03, ..EnergyConfig::default() };
+            if weights == 1 {
+                // Every term weighted alike, so none hides behind another's scale.
+                config = EnergyConfig {
+                    w_fc: 1.0,
+                    w_bar: 1.0,
+                    w_dis: 1.0,
+                    w_reg: 1.0,
+                    w_limit: 1.0,
+                    w_pen: 1.0,
+                    w_spen: 1.0,
+                    w_dir: 1.0,
+                    ..config
+                };
+            } else if weights == 2 {
+                // Only the barrier and force closure.
+                config = EnergyConfig { w_dis: 0.0, w_reg: 0.0, w_bar: 1e4, ..config };
+            }
+            let barrier = BarrierField::new(&others, config.barrier_threshold);
+            let mut problem = GraspProblem::new(
+                &hand,
+                hand.contact_candidates(style),
+                &ball,
+                &barrier,
+                ball.center,
+                &config,
+            )
+            .unwrap();
+            for trial in 0..4 {
+                let state = random_state(&hand, style, &mut rng, &ball);
+                checked += check_gradient(
+                    &mut problem,
+                    &state,
+                    &format!("{style} weights {weights} trial {trial}"),
+                );
+            }
+        }
+    }
+    assert_eq!(checked, 2 * 3 * 4 * (6 + hand.num_joints()));
+}
+
+#[test]
+fn penetrating_and_self_colliding_poses_have_active_terms_and_correct_gradients() {
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    // A big ball the hand sinks into, and a fist that folds fingers onto the palm.
+    let ball = Ball { center: Point3::new(0.0, -0.04, 0.07), radius: 0.035 };
+    let barrier = BarrierField::new(&[], 0.02);
+    let config = EnergyConfig::default();
+    let mut problem = GraspProblem::new(
+        &hand,
+        hand.contact_candidates(Style::Wrap),
+        &ball,
+        &barrier,
+        ball.center,
+        &config,
+    )
+    .unwrap();
+    let joints: Vec<f64> =
+        hand.joint_limits().iter().map(|(lo, hi)| lo + 0.93 * (hi - lo)).collect();
+    let state =
+        PoseState { translation: Vector3::zeros(), rotation: UnitQuaternion::identity(), joints };
+    let terms = problem.terms(&state, true, None);
+    assert!(terms.pen > 0.0, "the ball overlaps the palm: {terms:?}");
+    assert!(terms.spen > 0.0, "a closed fist self-collides: {terms:?}");
+    check_gradient(&mut problem, &state, "fist in ball");
+}

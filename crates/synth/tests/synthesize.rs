@@ -1,0 +1,130 @@
+//! End-to-end synthesis on a bundled example object: determinism across thread counts, shards
+//! that add up to the full run, records that carry the contract's fields, and typed errors.
+
+use std::sync::OnceLock;
+
+use dexgrasp_hand::{HandModel, Style};
+use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig, PreparedObject};
+use dexgrasp_synth::{candidate_record, synthesize, to_state, SynthConfig, SynthError, SynthSetup};
+
+fn mug() -> &'static PreparedObject {
+    static MUG: OnceLock<PreparedObject> = OnceLock::new();
+    MUG.get_or_init(|| {
+        let loaded = LoadedObject {
+            category: "mug".into(),
+            mesh: examples::mug(),
+            real_size: None,
+            label_checksum: None,
+            repairs: Vec::new(),
+        };
+        // Coarser than production so the suite stays fast on two cores.
+        let cfg =
+            PrepareConfig { samples_per_part: 512, sdf_spacing: 0.004, ..PrepareConfig::default() };
+        prepare(loaded, &cfg).expect("the example mug prepares")
+    })
+}
+
+fn small_config() -> SynthConfig {
+    let mut config = SynthConfig::default();
+    config.optim.iterations = 25;
+    config
+}
+
+fn lines(
+    object: &PreparedObject,
+    hand: &HandModel,
+    part: usize,
+    style: Style,
+    seed: u64,
+    config: &SynthConfig,
+    candidates: &[dexgrasp_synth::Candidate],
+) -> Vec<String> {
+    candidates
+        .iter()
+        .map(|c| {
+            serde_json::to_string(&candidate_record(object, hand, part, style, seed, config, c))
+                .unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn output_is_byte_identical_across_thread_counts_and_shards() {
+    let object = mug();
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let part = object.part_index("handle").unwrap();
+    let config = small_config();
+    let run = |threads: usize, range: std::ops::Range<u64>| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| synthesize(object, &hand, part, Style::Wrap, range, 42, &config)).unwrap()
+    };
+    let full = lines(object, &hand, part, Style::Wrap, 42, &config, &run(1, 0..6));
+    let parallel = lines(object, &hand, part, Style::Wrap, 42, &config, &run(2, 0..6));
+    assert_eq!(full, parallel, "thread count changed the output");
+    let mut shards = lines(object, &hand, part, Style::Wrap, 42, &config, &run(2, 0..2));
+    shards.extend(lines(object, &hand, part, Style::Wrap, 42, &config, &run(1, 2..6)));
+    assert_eq!(full, shards, "the union of shards differs from the full run");
+    let other_seed = lines(object, &hand, part, Style::Wrap, 43, &config, &run(2, 0..6));
+    assert_ne!(full, other_seed);
+}
+
+#[test]
+fn records_carry_the_contract_fields() {
+    let object = mug();
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let part = object.part_index("handle").unwrap();
+    let config = small_config();
+    let candidates = synthesize(object, &hand, part, Style::Pinch, 3..5, 7, &config).unwrap();
+    assert_eq!(candidates.iter().map(|c| c.index).collect::<Vec<_>>(), [3, 4]);
+    let record = candidate_record(object, &hand, part, Style::Pinch, 7, &config, &candidates[1]);
+    let json = serde_json::to_value(&record).unwrap();
+    assert_eq!(json["schema"], 1);
+    assert_eq!(json["object"], "mug");
+    assert_eq!(json["part"], "handle");
+    assert_eq!(json["style"], "pinch");
+    assert_eq!(json["seed"], 7);
+    assert_eq!(json["index"], 4);
+    assert_eq!(json["hand"], "shadow_right");
+    assert_eq!(json["joints"].as_object().unwrap().len(), 22);
+    assert_eq!(json["config_hash"], config.config_hash());
+    for key in ["total", "fc", "bar", "dis", "pen", "spen", "limit", "dir"] {
+        assert!(json["energy"][key].is_f64(), "energy.{key}");
+    }
+    let q = record.wrist.quat_wxyz;
+    let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    assert!((norm - 1.0).abs() < 1e-9 && q[0] >= 0.0);
+    assert_eq!(record.object_transform.unwrap().scale, object.transform.scale);
+}
+
+#[test]
+fn optimisation_lowers_the_energy_of_the_initial_poses() {
+    let object = mug();
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let part = object.part_index("handle").unwrap();
+    let config = small_config();
+    let setup = SynthSetup::new(object, &hand, part, Style::Wrap, &config).unwrap();
+    let mut problem = setup.problem().unwrap();
+    let mut lowered = 0;
+    for index in 0..6 {
+        let start = to_state(&setup.initial_pose(1, index));
+        let before = problem.terms(&start, true, None).total;
+        let after = setup.run_one(1, index).unwrap().energy.total;
+        lowered += usize::from(after < before);
+    }
+    assert!(lowered >= 5, "only {lowered} of 6 candidates improved on their initial pose");
+}
+
+#[test]
+fn bad_inputs_give_typed_errors() {
+    let object = mug();
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let err = synthesize(object, &hand, 99, Style::Wrap, 0..1, 0, &small_config()).unwrap_err();
+    assert!(matches!(err, SynthError::UnknownPart { index: 99, .. }), "{err}");
+    let mut bad = small_config();
+    bad.optim.beta1 = 1.5;
+    let err = synthesize(object, &hand, 0, Style::Wrap, 0..1, 0, &bad).unwrap_err();
+    assert!(matches!(err, SynthError::InvalidConfig(_)), "{err}");
+    assert!(synthesize(object, &hand, 0, Style::Wrap, 5..5, 0, &small_config())
+        .unwrap()
+        .is_empty());
+}
