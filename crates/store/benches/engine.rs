@@ -1,0 +1,131 @@
+//! Store throughput on a fresh database of the test server (`DEXGRASP_TEST_DATABASE_URL`):
+//!
+//! - `noop_jobs`: no-op jobs through claim → complete, several claimers at once (jobs/s);
+//! - `grasp_ingest`: grasp rows ingested by completions (rows/s).
+//!
+//! Short run: `cargo bench -p dexgrasp-store --bench engine -- --warm-up-time 1 --measurement-time 5`
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use dexgrasp_store::test_suite::fixtures;
+use dexgrasp_store::testing::TestDatabase;
+use dexgrasp_store::{ClaimRequest, Completion, NewBatch, NewJob, PgStore, PgStoreConfig, Store};
+
+/// Jobs per measured iteration of `noop_jobs`.
+const JOBS: usize = 2000;
+/// Concurrent claimers (as worker-facing coordinator tasks would be).
+const CLAIMERS: usize = 8;
+/// Jobs per claim.
+const CLAIM_BATCH: u32 = 32;
+/// Grasps per completion in `grasp_ingest`.
+const GRASPS: u64 = 5000;
+
+fn noop_batch(jobs: usize) -> NewBatch {
+    let mut batch = fixtures::batch(1, 0, 3);
+    let object = batch.objects[0].id;
+    batch.jobs = (0..jobs)
+        .map(|i| {
+            let mut job = NewJob::new(
+                fixtures::NOOP,
+                format!("bench/{}/{i}", batch.id),
+                serde_json::json!({ "i": i }),
+            );
+            job.object_id = Some(object);
+            job
+        })
+        .collect();
+    batch
+}
+
+async fn drain(store: Arc<PgStore>) -> u64 {
+    let mut tasks = Vec::new();
+    for worker in 0..CLAIMERS {
+        let store = store.clone();
+        tasks.push(tokio::spawn(async move {
+            let request = ClaimRequest {
+                worker_id: format!("bench-{worker}"),
+                kinds: vec![fixtures::NOOP.into()],
+                limit: CLAIM_BATCH,
+                lease_duration: Duration::from_secs(60),
+            };
+            let mut done = 0u64;
+            loop {
+                let jobs = store.claim(&request).await.expect("claim");
+                if jobs.is_empty() {
+                    return done;
+                }
+                for job in jobs {
+                    store.complete(job.lease, Completion::default()).await.expect("complete");
+                    done += 1;
+                }
+            }
+        }));
+    }
+    let mut total = 0;
+    for t in tasks {
+        total += t.await.expect("task");
+    }
+    total
+}
+
+fn benches(c: &mut Criterion) {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    let db = runtime
+        .block_on(TestDatabase::create(CLAIMERS as u32 + 4))
+        .expect("test database (hint: is PostgreSQL running?)");
+    let store = Arc::new(PgStore::new(db.pool().clone(), PgStoreConfig::default()));
+
+    let mut group = c.benchmark_group("store");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(JOBS as u64));
+    group.bench_function("noop_jobs", |b| {
+        b.iter_custom(|iters| {
+            runtime.block_on(async {
+                let mut elapsed = Duration::ZERO;
+                for _ in 0..iters {
+                    store.create_batch(noop_batch(JOBS)).await.expect("create");
+                    let start = Instant::now();
+                    let done = drain(store.clone()).await;
+                    elapsed += start.elapsed();
+                    assert_eq!(done, JOBS as u64);
+                }
+                elapsed
+            })
+        })
+    });
+
+    group.throughput(Throughput::Elements(GRASPS));
+    let next_seed = AtomicU64::new(0);
+    group.bench_function("grasp_ingest", |b| {
+        b.iter_custom(|iters| {
+            runtime.block_on(async {
+                let mut elapsed = Duration::ZERO;
+                for _ in 0..iters {
+                    store.create_batch(noop_batch(1)).await.expect("create");
+                    let job = fixtures::claim(store.as_ref(), "bench", 1).await.remove(0);
+                    let seed = next_seed.fetch_add(1, Ordering::Relaxed);
+                    let grasps =
+                        (0..GRASPS).map(|i| fixtures::grasp("handle", "wrap", seed, i)).collect();
+                    let completion = Completion { grasps, ..Completion::default() };
+                    let start = Instant::now();
+                    store.complete(job.lease, completion).await.expect("complete");
+                    elapsed += start.elapsed();
+                }
+                elapsed
+            })
+        })
+    });
+    group.finish();
+    drop(store);
+    runtime.block_on(db.drop_database()).expect("drop");
+}
+
+criterion_group!(store_benches, benches);
+criterion_main!(store_benches);
