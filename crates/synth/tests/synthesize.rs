@@ -18,8 +18,13 @@ fn mug() -> &'static PreparedObject {
             repairs: Vec::new(),
         };
         // Coarser than production so the suite stays fast on two cores.
-        let cfg =
-            PrepareConfig { samples_per_part: 512, sdf_spacing: 0.004, ..PrepareConfig::default() };
+        let cfg = PrepareConfig {
+            samples_per_part: 512,
+            sdf_spacing: 0.004,
+            sdf_exact_band: 0.012,
+            vhacd_resolution: 16,
+            ..PrepareConfig::default()
+        };
         prepare(loaded, &cfg).expect("the example mug prepares")
     })
 }
