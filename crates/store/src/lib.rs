@@ -13,6 +13,7 @@
 mod error;
 pub mod model;
 mod pg;
+pub mod read;
 mod retry;
 mod store;
 

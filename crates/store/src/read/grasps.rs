@@ -1,0 +1,181 @@
+//! Grasps by filter, in id order, one keyset page at a time; one grasp by id.
+//!
+//! The record is read as the text of its `jsonb` column and handed on unparsed: pages and exports
+//! are assembled without a JSON round trip (see [`GraspRow::api_json`]).
+
+use sqlx::{PgPool, Postgres, QueryBuilder, Row};
+use uuid::Uuid;
+
+use super::capped;
+use crate::StoreError;
+
+/// Which grasps to return; every field narrows the selection (all are `AND`ed).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GraspFilter {
+    /// Grasps of this object.
+    pub object_id: Option<Uuid>,
+    /// Grasps of this batch.
+    pub batch_id: Option<Uuid>,
+    /// Object category (e.g. `mug`).
+    pub category: Option<String>,
+    /// Part name.
+    pub part: Option<String>,
+    /// Style (`wrap`, `pinch`).
+    pub style: Option<String>,
+    /// The contacting fingers must include all of these.
+    pub fingers: Vec<String>,
+    /// Ferrari–Canny ε at least this (dimensionless, as stored).
+    pub min_q1: Option<f64>,
+    /// Penetration depth at most this, millimetres.
+    pub max_pen_mm: Option<f64>,
+    /// Only valid (or only invalid) grasps.
+    pub valid: Option<bool>,
+}
+
+/// One grasp as stored: keys plus the record's JSON text (`dexgrasp_format::GraspRecord`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspRow {
+    /// Row id; increases with insertion order and is the keyset cursor.
+    pub id: i64,
+    /// Object.
+    pub object_id: Uuid,
+    /// Batch.
+    pub batch_id: Uuid,
+    /// The record as JSON text (an object).
+    pub record_json: String,
+}
+
+impl GraspRow {
+    /// The record's JSON object with `id`, `object_id` and `batch_id` added in front, so that the
+    /// API's grasps carry the JSON Lines field names of `GraspRecord` plus their keys. Built by
+    /// splicing text: the record is not parsed.
+    pub fn api_json(&self) -> String {
+        let body = self.record_json.trim_start();
+        let rest = body.strip_prefix('{').unwrap_or(body).trim_start();
+        let separator = if rest.starts_with('}') { "" } else { "," };
+        format!(
+            "{{\"id\":{},\"object_id\":\"{}\",\"batch_id\":\"{}\"{separator}{rest}",
+            self.id, self.object_id, self.batch_id
+        )
+    }
+}
+
+fn push_filter(query: &mut QueryBuilder<'_, Postgres>, filter: &GraspFilter) {
+    if let Some(object) = filter.object_id {
+        query.push(" AND object_id = ").push_bind(object);
+    }
+    if let Some(batch) = filter.batch_id {
+        query.push(" AND batch_id = ").push_bind(batch);
+    }
+    if let Some(category) = &filter.category {
+        query.push(" AND category = ").push_bind(category.clone());
+    }
+    if let Some(part) = &filter.part {
+        query.push(" AND part = ").push_bind(part.clone());
+    }
+    if let Some(style) = &filter.style {
+        query.push(" AND style = ").push_bind(style.clone());
+    }
+    if !filter.fingers.is_empty() {
+        query.push(" AND contact_fingers @> ").push_bind(filter.fingers.clone());
+    }
+    if let Some(q1) = filter.min_q1 {
+        query.push(" AND q1 >= ").push_bind(q1);
+    }
+    if let Some(pen) = filter.max_pen_mm {
+        query.push(" AND pen_mm <= ").push_bind(pen);
+    }
+    if let Some(valid) = filter.valid {
+        query.push(" AND valid = ").push_bind(valid);
+    }
+}
+
+fn row_of(row: &sqlx::postgres::PgRow) -> Result<GraspRow, StoreError> {
+    Ok(GraspRow {
+        id: row.try_get("id")?,
+        object_id: row.try_get("object_id")?,
+        batch_id: row.try_get("batch_id")?,
+        record_json: row.try_get("record")?,
+    })
+}
+
+/// Up to `limit` (capped at [`MAX_PAGE_SIZE`](super::MAX_PAGE_SIZE)) grasps matching `filter`
+/// with `id > after`, in id order. A page shorter than `limit` is the last one.
+pub async fn grasp_page(
+    pool: &PgPool,
+    filter: &GraspFilter,
+    after: Option<i64>,
+    limit: u32,
+) -> Result<Vec<GraspRow>, StoreError> {
+    grasp_page_unbounded(pool, filter, after, capped(limit)).await
+}
+
+/// [`grasp_page`] without the page cap, for exports that stream chunk after chunk.
+pub async fn grasp_chunk(
+    pool: &PgPool,
+    filter: &GraspFilter,
+    after: Option<i64>,
+    limit: u32,
+) -> Result<Vec<GraspRow>, StoreError> {
+    grasp_page_unbounded(pool, filter, after, i64::from(limit.max(1))).await
+}
+
+async fn grasp_page_unbounded(
+    pool: &PgPool,
+    filter: &GraspFilter,
+    after: Option<i64>,
+    limit: i64,
+) -> Result<Vec<GraspRow>, StoreError> {
+    let mut query = QueryBuilder::<Postgres>::new(
+        "SELECT id, object_id, batch_id, record::text AS record FROM grasps WHERE true",
+    );
+    push_filter(&mut query, filter);
+    if let Some(after) = after {
+        query.push(" AND id > ").push_bind(after);
+    }
+    query.push(" ORDER BY id LIMIT ").push_bind(limit);
+    let rows = query.build().fetch_all(pool).await?;
+    rows.iter().map(row_of).collect()
+}
+
+/// The grasp with this id, if stored.
+pub async fn grasp_by_id(pool: &PgPool, id: i64) -> Result<Option<GraspRow>, StoreError> {
+    let row = sqlx::query(
+        "SELECT id, object_id, batch_id, record::text AS record FROM grasps WHERE id = $1",
+    )
+    .bind(id)
+    .fetch_optional(pool)
+    .await?;
+    row.as_ref().map(row_of).transpose()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(record: &str) -> GraspRow {
+        GraspRow {
+            id: 7,
+            object_id: Uuid::nil(),
+            batch_id: Uuid::max(),
+            record_json: record.into(),
+        }
+    }
+
+    #[test]
+    fn api_json_adds_keys_to_the_record_object() {
+        let json: serde_json::Value =
+            serde_json::from_str(&row(r#"{"part": "handle", "q": [1, 2]}"#).api_json()).unwrap();
+        assert_eq!(json["id"], 7);
+        assert_eq!(json["object_id"], Uuid::nil().to_string());
+        assert_eq!(json["batch_id"], Uuid::max().to_string());
+        assert_eq!(json["part"], "handle");
+        assert_eq!(json["q"], serde_json::json!([1, 2]));
+    }
+
+    #[test]
+    fn api_json_of_an_empty_record_is_valid_json() {
+        let json: serde_json::Value = serde_json::from_str(&row("{}").api_json()).unwrap();
+        assert_eq!(json.as_object().map(|o| o.len()), Some(3));
+    }
+}
