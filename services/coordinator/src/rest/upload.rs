@@ -1,0 +1,441 @@
+//! `POST /v1/batches` (operator token): a multipart upload of a manifest plus the files it
+//! names. The manifest format is in `docs/api.md`:
+//!
+//! ```json
+//! {"name": "mugs", "options": {"styles": ["wrap"], "inits_per_part": 500, "seed": 7},
+//!  "objects": [{"name": "mug_01", "mesh": "mug_01.obj", "category": "mug",
+//!               "face_labels": "mug_01.labels.json", "part_names": "mug_01.parts.json"}]}
+//! ```
+//!
+//! Policy: **all or nothing.** Every object is parsed (`dexgrasp_mesh::load_object`) before
+//! anything is stored; if any object is bad the whole request is refused with 422
+//! `invalid_objects` and one `details` entry per bad object, and nothing is stored. Otherwise the
+//! batch, its artifacts, objects, parts and one `prepare_object` job per object are created in
+//! one store transaction (201). Order of checks: token (401/403, body unread) → declared size
+//! (413) → multipart and manifest (400; a body over the limit while reading is 413) → objects
+//! (422).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Component, Path as FsPath};
+
+use axum::extract::{Multipart, State};
+use axum::http::{header, HeaderMap, StatusCode};
+use axum::Json;
+use dexgrasp_store::{BatchOptions, NewArtifact, NewBatch, NewJob, NewObject, NewPart};
+use serde::Deserialize;
+use serde_json::{json, Value};
+use uuid::Uuid;
+
+use super::auth::{check, Access};
+use super::context::ApiContext;
+use super::error::{ApiError, ApiResult, ErrorDetail};
+
+/// Kind of the first job of every object.
+pub const PREPARE_KIND: &str = "prepare_object";
+
+/// The batch manifest.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BatchManifest {
+    /// Batch name.
+    #[serde(default)]
+    pub name: String,
+    /// Options; missing fields take the defaults of [`BatchOptions`].
+    #[serde(default)]
+    pub options: ManifestOptions,
+    /// The objects.
+    pub objects: Vec<ManifestObject>,
+}
+
+/// Batch options as a manifest gives them.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManifestOptions {
+    /// Grasp styles (`wrap`, `pinch`).
+    pub styles: Option<Vec<String>>,
+    /// Initial poses per part and style.
+    pub inits_per_part: Option<u32>,
+    /// Initial poses per synthesis job.
+    pub shard_size: Option<u32>,
+    /// Seed.
+    pub seed: Option<u64>,
+    /// Priority (higher first).
+    pub priority: Option<i32>,
+    /// Failures a job may have before it is dead.
+    pub max_attempts: Option<u32>,
+    /// Pipeline configuration, passed through.
+    pub config: Option<Value>,
+}
+
+/// One object of the manifest; file fields name uploaded files.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManifestObject {
+    /// Unique within the batch.
+    pub name: String,
+    /// The mesh file (OBJ, STL, PLY, glTF, GLB).
+    pub mesh: String,
+    /// Category used in captions; default: the mesh file's stem.
+    #[serde(default)]
+    pub category: Option<String>,
+    /// SAMesh per-face labels (JSON); requires `part_names`.
+    #[serde(default)]
+    pub face_labels: Option<String>,
+    /// Label → part name map (JSON); requires `face_labels`.
+    #[serde(default)]
+    pub part_names: Option<String>,
+    /// Real size as a bounding-box diagonal, metres.
+    #[serde(default)]
+    pub real_size: Option<f64>,
+}
+
+const STYLES: [&str; 2] = ["wrap", "pinch"];
+
+impl ManifestOptions {
+    fn resolve(self) -> ApiResult<BatchOptions> {
+        let defaults = BatchOptions::default();
+        let options = BatchOptions {
+            styles: self.styles.unwrap_or(defaults.styles),
+            inits_per_part: self.inits_per_part.unwrap_or(defaults.inits_per_part),
+            shard_size: self.shard_size.unwrap_or(defaults.shard_size),
+            seed: self.seed.unwrap_or(defaults.seed),
+            priority: self.priority.unwrap_or(defaults.priority),
+            max_attempts: self.max_attempts.unwrap_or(defaults.max_attempts),
+            config: self.config.unwrap_or(defaults.config),
+        };
+        let bad = |m: String| ApiError::bad_request(format!("manifest options: {m}"));
+        if options.styles.is_empty() {
+            return Err(bad("`styles` must name at least one style".into()));
+        }
+        if let Some(s) = options.styles.iter().find(|s| !STYLES.contains(&s.as_str())) {
+            return Err(bad(format!("unknown style `{s}` (hint: use {})", STYLES.join(" or "))));
+        }
+        if options.inits_per_part == 0 || options.shard_size == 0 || options.max_attempts == 0 {
+            return Err(
+                bad("`inits_per_part`, `shard_size` and `max_attempts` must be ≥ 1".into()),
+            );
+        }
+        if options.seed > i64::MAX as u64 {
+            return Err(bad(format!("`seed` must be at most {}", i64::MAX)));
+        }
+        Ok(options)
+    }
+}
+
+fn malformed(message: impl Into<String>) -> ApiError {
+    ApiError::new(StatusCode::BAD_REQUEST, "malformed_manifest", message)
+}
+
+/// A file name from the manifest: relative, no `..`, not empty.
+fn safe_relative(name: &str) -> bool {
+    let path = FsPath::new(name);
+    !name.is_empty() && path.components().all(|c| matches!(c, Component::Normal(_)))
+}
+
+/// Reads the multipart body: the `manifest` field and `file` fields keyed by file name.
+async fn read_parts(
+    multipart: &mut Multipart,
+    limit: usize,
+) -> ApiResult<(BatchManifest, BTreeMap<String, Vec<u8>>)> {
+    let mut manifest: Option<Vec<u8>> = None;
+    let mut files = BTreeMap::new();
+    let mut total = 0usize;
+    loop {
+        let field = match multipart.next_field().await {
+            Ok(Some(field)) => field,
+            Ok(None) => break,
+            Err(err) => return Err(multipart_error(err, limit)),
+        };
+        let field_name = field.name().unwrap_or("").to_owned();
+        let file_name = field.file_name().map(str::to_owned);
+        let bytes = field.bytes().await.map_err(|e| multipart_error(e, limit))?;
+        total += bytes.len();
+        if total > limit {
+            return Err(ApiError::too_large(limit));
+        }
+        match field_name.as_str() {
+            "manifest" => {
+                if manifest.replace(bytes.to_vec()).is_some() {
+                    return Err(malformed("the upload has two `manifest` fields"));
+                }
+            }
+            "file" => {
+                let name = file_name.ok_or_else(|| malformed("a `file` field has no file name"))?;
+                if !safe_relative(&name) {
+                    return Err(malformed(format!(
+                        "file name `{name}` must be a relative path without `..`"
+                    )));
+                }
+                if files.insert(name.clone(), bytes.to_vec()).is_some() {
+                    return Err(malformed(format!("file `{name}` is uploaded twice")));
+                }
+            }
+            other => {
+                return Err(malformed(format!(
+                    "unexpected multipart field `{other}` (hint: send `manifest` and `file` fields)"
+                )))
+            }
+        }
+    }
+    let manifest = manifest.ok_or_else(|| malformed("the upload has no `manifest` field"))?;
+    let manifest: BatchManifest = serde_json::from_slice(&manifest).map_err(|e| {
+        malformed(format!("the manifest is not valid: {e} (hint: see docs/api.md)"))
+    })?;
+    Ok((manifest, files))
+}
+
+fn multipart_error(err: axum::extract::multipart::MultipartError, limit: usize) -> ApiError {
+    if err.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        ApiError::too_large(limit)
+    } else {
+        ApiError::bad_request(format!("malformed multipart body: {err}"))
+    }
+}
+
+/// Checks names and file references; returns per-object problems.
+fn check_references(
+    manifest: &BatchManifest,
+    files: &BTreeMap<String, Vec<u8>>,
+    max_objects: usize,
+) -> ApiResult<Vec<ErrorDetail>> {
+    if manifest.objects.is_empty() {
+        return Err(malformed("the manifest lists no objects"));
+    }
+    if manifest.objects.len() > max_objects {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "payload_too_large",
+            format!(
+                "the manifest lists {} objects; at most {max_objects} per batch (hint: split it)",
+                manifest.objects.len()
+            ),
+        ));
+    }
+    let mut problems = Vec::new();
+    let mut names = BTreeSet::new();
+    let mut referenced = BTreeSet::new();
+    for object in &manifest.objects {
+        let problem = |error: String| ErrorDetail { object: object.name.clone(), error };
+        if object.name.trim().is_empty() {
+            problems.push(problem("the object has no name".into()));
+        } else if !names.insert(object.name.as_str()) {
+            problems.push(problem("the name is used twice in the manifest".into()));
+        }
+        if object.face_labels.is_some() != object.part_names.is_some() {
+            problems.push(problem("`face_labels` and `part_names` go together".into()));
+        }
+        for file in [Some(&object.mesh), object.face_labels.as_ref(), object.part_names.as_ref()]
+            .into_iter()
+            .flatten()
+        {
+            referenced.insert(file.as_str());
+            if !files.contains_key(file) {
+                problems.push(problem(format!("file `{file}` was not uploaded")));
+            }
+        }
+    }
+    if let Some(extra) = files.keys().find(|f| !referenced.contains(f.as_str())) {
+        return Err(malformed(format!("file `{extra}` is not named by the manifest")));
+    }
+    Ok(problems)
+}
+
+/// What parsing one object found.
+struct Parsed {
+    category: String,
+    part_names: Vec<String>,
+}
+
+/// Parses every object with the mesh loader (blocking work, off the async runtime).
+fn parse_objects(
+    manifest: &BatchManifest,
+    files: &BTreeMap<String, Vec<u8>>,
+) -> Result<Vec<Result<Parsed, String>>, String> {
+    let dir = super::tempdir::TempDir::new().map_err(|e| format!("temporary directory: {e}"))?;
+    for (name, bytes) in files {
+        let path = dir.path().join(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| format!("temporary directory: {e}"))?;
+        }
+        std::fs::write(&path, bytes).map_err(|e| format!("temporary file: {e}"))?;
+    }
+    Ok(manifest
+        .objects
+        .iter()
+        .map(|object| {
+            let options = dexgrasp_mesh::LoadOptions {
+                labels: object.face_labels.as_ref().map(|f| dir.path().join(f)),
+                part_names: object.part_names.as_ref().map(|f| dir.path().join(f)),
+                category: object.category.clone(),
+                real_size: object.real_size,
+                ..dexgrasp_mesh::LoadOptions::default()
+            };
+            dexgrasp_mesh::load_object(&dir.path().join(&object.mesh), &options)
+                .map(|loaded| Parsed {
+                    category: loaded.category,
+                    part_names: loaded.mesh.part_names,
+                })
+                .map_err(|e| e.to_string())
+        })
+        .collect())
+}
+
+fn media_type(file: &str) -> &'static str {
+    match FsPath::new(file).extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase) {
+        Some(e) if e == "obj" => "model/obj",
+        Some(e) if e == "stl" => "model/stl",
+        Some(e) if e == "ply" => "model/ply",
+        Some(e) if e == "glb" => "model/gltf-binary",
+        Some(e) if e == "gltf" => "model/gltf+json",
+        Some(e) if e == "json" => "application/json",
+        _ => "application/octet-stream",
+    }
+}
+
+/// `POST /v1/batches`.
+pub async fn create(
+    State(ctx): State<ApiContext>,
+    headers: HeaderMap,
+    mut multipart: Multipart,
+) -> ApiResult<(StatusCode, Json<Value>)> {
+    check(&ctx.config, &headers, Access::Operator)?;
+    let limit = ctx.config.max_upload_bytes;
+    let declared = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<usize>().ok());
+    if declared.is_some_and(|n| n > limit) {
+        return Err(ApiError::too_large(limit));
+    }
+    let (manifest, files) = read_parts(&mut multipart, limit).await?;
+    let options = manifest.options.clone().resolve()?;
+    let mut problems = check_references(&manifest, &files, ctx.config.max_objects_per_batch)?;
+    if problems.is_empty() {
+        let (manifest_for_parse, files) = (manifest.clone(), files);
+        let (parsed, files) = tokio::task::spawn_blocking(move || {
+            let parsed = parse_objects(&manifest_for_parse, &files);
+            (parsed, files)
+        })
+        .await
+        .map_err(|_| {
+            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "parse task failed")
+        })?;
+        let parsed =
+            parsed.map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", e))?;
+        for (object, result) in manifest.objects.iter().zip(&parsed) {
+            if let Err(error) = result {
+                problems.push(ErrorDetail { object: object.name.clone(), error: error.clone() });
+            }
+        }
+        if problems.is_empty() {
+            let parsed: Vec<Parsed> = parsed.into_iter().filter_map(Result::ok).collect();
+            return store_batch(&ctx, manifest, options, files, parsed).await;
+        }
+    }
+    let count = problems.len();
+    Err(ApiError::new(
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "invalid_objects",
+        format!(
+            "{count} object(s) of the batch cannot be used; nothing was stored (hint: fix or \
+             remove them and upload again)"
+        ),
+    )
+    .with_details(problems))
+}
+
+async fn store_batch(
+    ctx: &ApiContext,
+    manifest: BatchManifest,
+    options: BatchOptions,
+    files: BTreeMap<String, Vec<u8>>,
+    parsed: Vec<Parsed>,
+) -> ApiResult<(StatusCode, Json<Value>)> {
+    let batch_id = Uuid::new_v4();
+    let mut digests = BTreeMap::new();
+    let mut artifacts = Vec::with_capacity(files.len());
+    for (name, bytes) in files {
+        let artifact = NewArtifact::new(media_type(&name), bytes);
+        digests.insert(name, artifact.digest());
+        artifacts.push(artifact);
+    }
+    let mut objects = Vec::with_capacity(parsed.len());
+    let mut jobs = Vec::with_capacity(parsed.len());
+    let mut created = Vec::with_capacity(parsed.len());
+    for (entry, parsed) in manifest.objects.iter().zip(parsed) {
+        let id = Uuid::new_v4();
+        let mesh = digests[&entry.mesh];
+        let labels = entry.face_labels.as_ref().map(|f| digests[f]);
+        let names = entry.part_names.as_ref().map(|f| digests[f]);
+        let payload = json!({
+            "object_id": id,
+            "name": entry.name,
+            "category": parsed.category,
+            "mesh": mesh.to_hex(),
+            "mesh_file": entry.mesh,
+            "face_labels": labels.map(|d| d.to_hex()),
+            "part_names": names.map(|d| d.to_hex()),
+            "real_size": entry.real_size,
+        });
+        let mut job = NewJob::new(PREPARE_KIND, format!("{PREPARE_KIND}/{id}"), payload);
+        job.object_id = Some(id);
+        jobs.push(job);
+        created.push(json!({
+            "id": id, "name": entry.name, "category": parsed.category, "parts": parsed.part_names,
+        }));
+        objects.push(NewObject {
+            id,
+            name: entry.name.clone(),
+            category: parsed.category,
+            mesh,
+            labels,
+            parts: parsed
+                .part_names
+                .iter()
+                .map(|name| NewPart {
+                    name: name.clone(),
+                    category: String::new(),
+                    obb: None,
+                    info: Value::Null,
+                })
+                .collect(),
+            part_names: parsed.part_names,
+        });
+    }
+    let batch =
+        NewBatch { id: batch_id, name: manifest.name.clone(), options, artifacts, objects, jobs };
+    let outcome = ctx.store.create_batch(batch).await?;
+    tracing::info!(batch = %batch_id, objects = outcome.objects, jobs = outcome.jobs, "batch created");
+    Ok((
+        StatusCode::CREATED,
+        Json(json!({
+            "id": batch_id,
+            "name": manifest.name,
+            "state": "queued",
+            "objects": created,
+            "jobs": outcome.jobs,
+        })),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_names_must_stay_inside_the_upload() {
+        assert!(safe_relative("mug.obj"));
+        assert!(safe_relative("sub/mug.obj"));
+        assert!(!safe_relative("../mug.obj"));
+        assert!(!safe_relative("/etc/passwd"));
+        assert!(!safe_relative(""));
+    }
+
+    #[test]
+    fn options_default_and_validate() {
+        let options = ManifestOptions::default().resolve().unwrap();
+        assert_eq!(options, BatchOptions::default());
+        let bad = ManifestOptions { styles: Some(vec!["grab".into()]), ..Default::default() };
+        assert_eq!(bad.resolve().unwrap_err().status, 400);
+    }
+}
