@@ -1,0 +1,228 @@
+//! Every threshold and simulation constant of the validator, with its source. Serialisable so a
+//! run can record exactly what it checked against; `docs/validation.md` lists the same values.
+
+use serde::{Deserialize, Serialize};
+
+/// Configuration of [`crate::Validator`]. `Default` gives the documented defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ValidateConfig {
+    /// Maximum allowed depth of the hand's exact link shapes inside the object, millimetres
+    /// (DexGraspNet 3.0 / DexVLG §4.4: 3 mm).
+    pub max_penetration_mm: f64,
+    /// Maximum allowed depth between non-adjacent links' exact shapes, millimetres (§4.4: 3 mm).
+    pub max_self_penetration_mm: f64,
+    /// A link closer than this to the object must be closer to the target part than to any other
+    /// part, millimetres (§4.4: 2 mm).
+    pub alignment_distance_mm: f64,
+    /// A finger (or the palm) whose links come this close to the object is a *contacting finger*
+    /// in the caption, millimetres. Chosen equal to the alignment distance so the caption names
+    /// exactly the links the alignment check looked at.
+    pub contact_distance_mm: f64,
+    /// PTA/PGA: a finger *touches* the target part when within this distance of the object and
+    /// closer to the target part than to any other, millimetres (the paper's benchmark: 1 cm).
+    pub touch_distance_mm: f64,
+    /// PGA: the part is *grasped* when at least this many fingers touch it (the paper: 3).
+    pub grasp_min_fingers: usize,
+    /// Spacing of the samples on the link surfaces (and along capsule axes) used for the
+    /// penetration, alignment and contact distances, millimetres. The object's signed distance
+    /// is 1-Lipschitz, so a depth between samples exceeds the sampled maximum by at most half
+    /// the spacing.
+    pub sample_spacing_mm: f64,
+    /// Q1 (Ferrari–Canny) settings.
+    pub q1: Q1Config,
+    /// Pregrasp construction.
+    pub pregrasp: PregraspConfig,
+    /// Gravity test settings.
+    pub sim: SimConfig,
+}
+
+impl Default for ValidateConfig {
+    fn default() -> Self {
+        Self {
+            max_penetration_mm: 3.0,
+            max_self_penetration_mm: 3.0,
+            alignment_distance_mm: 2.0,
+            contact_distance_mm: 2.0,
+            touch_distance_mm: 10.0,
+            grasp_min_fingers: 3,
+            sample_spacing_mm: 1.0,
+            q1: Q1Config::default(),
+            pregrasp: PregraspConfig::default(),
+            sim: SimConfig::default(),
+        }
+    }
+}
+
+/// Q1 as DexGraspBench computes it (`src/task/fc_metric/q1.py`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Q1Config {
+    /// A fingertip within this distance of the object contributes a contact, millimetres
+    /// (DexGraspBench: contacts on the fingertips within 5 mm).
+    pub contact_distance_mm: f64,
+    /// Coulomb friction coefficient of the linearised cone (DexGraspBench: μ = 0.3).
+    pub friction: f64,
+    /// Number of edges of the friction pyramid (DexGraspBench: 8).
+    pub pyramid_edges: usize,
+}
+
+impl Default for Q1Config {
+    fn default() -> Self {
+        Self { contact_distance_mm: 5.0, friction: 0.3, pyramid_edges: 8 }
+    }
+}
+
+/// How the pregrasp is made from the grasp: each finger's joints are moved along the hand's
+/// opening direction until that fingertip clears the object by `clearance_mm` (or the joints
+/// reach their limits).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PregraspConfig {
+    /// Wanted fingertip clearance, millimetres (BODex / DexGraspBench: about 1 cm).
+    pub clearance_mm: f64,
+    /// Step of the opening parameter, radians along the (unit-per-joint) opening direction.
+    pub step_rad: f64,
+    /// Largest opening tried, radians.
+    pub max_opening_rad: f64,
+}
+
+impl Default for PregraspConfig {
+    fn default() -> Self {
+        Self { clearance_mm: 10.0, step_rad: 0.05, max_opening_rad: 1.0 }
+    }
+}
+
+/// Constants of the rigid-body gravity test (DexVLG §4.4, protocol of DexGraspBench).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimConfig {
+    /// Run the simulation at all (when false, the grasp is judged on the static checks only and
+    /// `gravity` stays empty).
+    pub enabled: bool,
+    /// Fixed time step, seconds. DexGraspBench steps MuJoCo at a few milliseconds; 4 ms here.
+    pub dt: f64,
+    /// Solver iterations (rapier substeps) per step; fixed for determinism.
+    pub solver_iterations: usize,
+    /// Object mass, kilograms (§4.4: 0.1 kg), spread uniformly over its convex pieces.
+    pub object_mass_kg: f64,
+    /// Friction coefficient of every hand and object collider (§4.4: 0.6).
+    pub friction: f64,
+    /// Density of the hand links, kg/m³ (plastic-like; gives finger links of ~10–20 g).
+    pub link_density: f64,
+    /// PD stiffness of every finger joint motor, N·m/rad. Menagerie's Shadow actuators use
+    /// kp = 0.4–10; 5 is chosen so the squeeze offset yields a firm but bounded grip.
+    pub joint_stiffness: f64,
+    /// PD damping of every finger joint motor, N·m·s/rad (over-damped for ~20 g links).
+    pub joint_damping: f64,
+    /// Torque limit of every finger joint motor, N·m (Menagerie's finger `forcerange` is ±1 N·m).
+    pub joint_max_torque: f64,
+    /// Interpolation waypoints of each closing phase (pregrasp → grasp, grasp → squeeze), as
+    /// DexGraspBench's `_control_hand_with_interp` (10).
+    pub closing_waypoints: usize,
+    /// Steps per waypoint (DexGraspBench: 10).
+    pub steps_per_waypoint: usize,
+    /// Duration of each push, seconds (§4.4: 2 s).
+    pub push_duration_s: f64,
+    /// Gravitational acceleration of the push force `m · g`, m/s².
+    pub gravity: f64,
+    /// A direction fails when the object's centre of mass moved this much, millimetres (5 cm).
+    pub max_translation_mm: f64,
+    /// A direction fails when the object turned this much, degrees (15°).
+    pub max_rotation_deg: f64,
+    /// The thresholds are checked every this many steps; a direction that already failed stops
+    /// early (DexGraspBench checks every 50 steps and stops too).
+    pub check_every_steps: usize,
+    /// Simulate all six directions even after one failed (per-direction pass rates in the report
+    /// then count every candidate that reached the simulation). When false, stop at the first
+    /// failed direction as DexGraspBench does: faster, and absent directions are not counted.
+    pub all_directions: bool,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            dt: 0.004,
+            solver_iterations: 8,
+            object_mass_kg: 0.1,
+            friction: 0.6,
+            link_density: 1000.0,
+            joint_stiffness: 5.0,
+            joint_damping: 0.1,
+            joint_max_torque: 1.0,
+            closing_waypoints: 10,
+            steps_per_waypoint: 10,
+            push_duration_s: 2.0,
+            gravity: 9.81,
+            max_translation_mm: 50.0,
+            max_rotation_deg: 15.0,
+            check_every_steps: 50,
+            all_directions: true,
+        }
+    }
+}
+
+impl ValidateConfig {
+    /// Checks that every value is usable (finite, positive where it must be).
+    pub fn check(&self) -> Result<(), crate::ValidateError> {
+        let positive = [
+            ("max_penetration_mm", self.max_penetration_mm),
+            ("max_self_penetration_mm", self.max_self_penetration_mm),
+            ("alignment_distance_mm", self.alignment_distance_mm),
+            ("contact_distance_mm", self.contact_distance_mm),
+            ("touch_distance_mm", self.touch_distance_mm),
+            ("sample_spacing_mm", self.sample_spacing_mm),
+            ("q1.contact_distance_mm", self.q1.contact_distance_mm),
+            ("pregrasp.clearance_mm", self.pregrasp.clearance_mm),
+            ("pregrasp.step_rad", self.pregrasp.step_rad),
+            ("sim.dt", self.sim.dt),
+            ("sim.object_mass_kg", self.sim.object_mass_kg),
+            ("sim.link_density", self.sim.link_density),
+            ("sim.joint_stiffness", self.sim.joint_stiffness),
+            ("sim.joint_max_torque", self.sim.joint_max_torque),
+            ("sim.push_duration_s", self.sim.push_duration_s),
+            ("sim.max_translation_mm", self.sim.max_translation_mm),
+            ("sim.max_rotation_deg", self.sim.max_rotation_deg),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(crate::ValidateError::Config {
+                    field: name.to_owned(),
+                    message: format!("must be a finite positive number, got {value}"),
+                });
+            }
+        }
+        let non_negative = [
+            ("q1.friction", self.q1.friction),
+            ("pregrasp.max_opening_rad", self.pregrasp.max_opening_rad),
+            ("sim.friction", self.sim.friction),
+            ("sim.joint_damping", self.sim.joint_damping),
+            ("sim.gravity", self.sim.gravity),
+        ];
+        for (name, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(crate::ValidateError::Config {
+                    field: name.to_owned(),
+                    message: format!("must be a finite non-negative number, got {value}"),
+                });
+            }
+        }
+        let counts = [
+            ("q1.pyramid_edges", self.q1.pyramid_edges, 3),
+            ("sim.solver_iterations", self.sim.solver_iterations, 1),
+            ("sim.closing_waypoints", self.sim.closing_waypoints, 1),
+            ("sim.steps_per_waypoint", self.sim.steps_per_waypoint, 1),
+            ("sim.check_every_steps", self.sim.check_every_steps, 1),
+        ];
+        for (name, value, min) in counts {
+            if value < min {
+                return Err(crate::ValidateError::Config {
+                    field: name.to_owned(),
+                    message: format!("must be at least {min}, got {value}"),
+                });
+            }
+        }
+        Ok(())
+    }
+}

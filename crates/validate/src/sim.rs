@@ -1,0 +1,356 @@
+//! The gravity test in rapier (DexVLG §4.4, following DexGraspBench's `fc_mocap` protocol).
+//!
+//! * The palm is a fixed body at the grasp's palm pose; the fingers are a rapier **multibody**
+//!   (reduced coordinates) rooted at it, one revolute joint per finger joint. Each joint is driven
+//!   by a force-based PD motor (`MotorModel::ForceBased`: torque = kp·(target − q) + kd·(0 − q̇),
+//!   clamped to the torque limit) and keeps its joint limits.
+//! * The joint frames are built so the multibody's zero coordinate *is* the pregrasp:
+//!   `frame₁ = origin_in_parent · R(axis, q_pre) · F`, `frame₂ = F` with `F` a rotation taking
+//!   rapier's X axis to the joint axis; hand angle `q = q_pre + θ`.
+//! * The object is one dynamic body made of its convex pieces, mass `object_mass_kg` spread
+//!   uniformly by volume, at rest at the identity (its normalised frame is the world).
+//! * Hand links collide with the object only (collision groups): hand–hand contacts are not
+//!   simulated; the static self-penetration check covers them at the grasp.
+//! * No gravity anywhere. Closing: the motor targets move from the pregrasp to the grasp in
+//!   `closing_waypoints` linear waypoints of `steps_per_waypoint` steps, then to the squeeze the
+//!   same way. Then for each of ±x, ±y, ±z, from a **clone of the post-closing world**, a constant
+//!   force `m·g` along the direction acts on the object's centre of mass for `push_duration_s`.
+//!   The simulation is deterministic (fixed `dt`, fixed iterations, single-threaded, no
+//!   sleeping), so a clone of the closed world evolves exactly like re-running the closing from a
+//!   fresh start; the test `cloned_world_matches_fresh_start` checks the two are bit-identical.
+//! * A direction passes when, relative to the object's pose before closing, its centre of mass
+//!   moved less than `max_translation_mm` and it turned less than `max_rotation_deg`.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rapier3d_f64::prelude::*;
+
+use crate::config::SimConfig;
+use crate::hand_spec::HandSpec;
+use crate::ValidateError;
+
+/// The six push directions with their record keys, in DexGraspBench's order.
+pub const DIRECTIONS: [(&str, [f64; 3]); 6] = [
+    ("-x", [-1.0, 0.0, 0.0]),
+    ("+x", [1.0, 0.0, 0.0]),
+    ("-y", [0.0, -1.0, 0.0]),
+    ("+y", [0.0, 1.0, 0.0]),
+    ("-z", [0.0, 0.0, -1.0]),
+    ("+z", [0.0, 0.0, 1.0]),
+];
+
+const HAND_GROUP: Group = Group::GROUP_1;
+const OBJECT_GROUP: Group = Group::GROUP_2;
+
+/// The object as the simulation holds it: convex hulls of its pieces.
+#[derive(Clone)]
+pub(crate) struct SimObject {
+    pieces: Vec<SharedShape>,
+    density: f64,
+}
+
+impl SimObject {
+    /// Builds convex hulls of the pieces and the density giving `mass_kg`.
+    pub(crate) fn new(
+        name: &str,
+        pieces: &[Vec<Point3<f64>>],
+        mass_kg: f64,
+    ) -> Result<Self, ValidateError> {
+        let fail = |message: String| ValidateError::Object { object: name.to_owned(), message };
+        let mut hulls = Vec::with_capacity(pieces.len());
+        let mut volume = 0.0;
+        for (i, piece) in pieces.iter().enumerate() {
+            let hull = SharedShape::convex_hull(piece)
+                .ok_or_else(|| fail(format!("convex piece {i} is degenerate (flat or empty)")))?;
+            volume += hull.mass_properties(1.0).mass();
+            hulls.push(hull);
+        }
+        if hulls.is_empty() || volume <= 0.0 {
+            return Err(fail(
+                "no convex pieces with volume (hint: prepare the object with a convex decomposition)"
+                    .into(),
+            ));
+        }
+        Ok(Self { pieces: hulls, density: mass_kg / volume })
+    }
+}
+
+/// Outcome of one push direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PushOutcome {
+    pub ok: bool,
+    pub translation_mm: f64,
+    pub rotation_deg: f64,
+}
+
+/// A complete rapier world holding the hand and the object.
+#[derive(Clone)]
+pub(crate) struct World {
+    params: IntegrationParameters,
+    islands: IslandManager,
+    broad_phase: DefaultBroadPhase,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    ccd: CCDSolver,
+    object: RigidBodyHandle,
+    /// `(joint index, joint handle)` of every driven joint.
+    joints: Vec<(usize, MultibodyJointHandle)>,
+    pregrasp: Vec<f64>,
+    /// Object pose before closing (the identity: its normalised frame is the world).
+    object_start: Isometry3<f64>,
+    config: SimConfig,
+}
+
+/// Rotation taking the X axis to `axis`.
+fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
+        // `axis` is −X: half a turn about Z.
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    })
+}
+
+impl World {
+    /// Builds the world with the fingers at `pregrasp` and the object at rest.
+    pub(crate) fn new(
+        hand: &HandSpec,
+        object: &SimObject,
+        palm_in_object: &Isometry3<f64>,
+        pregrasp: &[f64],
+        config: &SimConfig,
+    ) -> Self {
+        let mut params = IntegrationParameters { dt: config.dt, ..Default::default() };
+        params.num_solver_iterations = config.solver_iterations;
+        // Hand-scale scene: tolerances of rapier's defaults (1 mm slop at length unit 1 m)
+        // scaled to 0.1 mm.
+        params.length_unit = 0.1;
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut multibody_joints = MultibodyJointSet::new();
+        let link_poses = hand.link_poses(palm_in_object, pregrasp);
+        let hand_groups =
+            InteractionGroups::new(HAND_GROUP, OBJECT_GROUP, InteractionTestMode::And);
+        let object_groups =
+            InteractionGroups::new(OBJECT_GROUP, HAND_GROUP, InteractionTestMode::And);
+
+        let mut handles = Vec::with_capacity(hand.links.len());
+        let mut joints = Vec::new();
+        for (i, link) in hand.links.iter().enumerate() {
+            let builder = if link.parent.is_none() {
+                RigidBodyBuilder::fixed()
+            } else {
+                RigidBodyBuilder::dynamic()
+            };
+            let body = builder.pose(link_poses[i]).can_sleep(false).build();
+            let handle = bodies.insert(body);
+            for shape in &link.shapes {
+                let collider = ColliderBuilder::new(shape.shape.clone())
+                    .position(shape.shape_in_link)
+                    .density(config.link_density)
+                    .friction(config.friction)
+                    .collision_groups(hand_groups)
+                    .build();
+                colliders.insert_with_parent(collider, handle, &mut bodies);
+            }
+            if let Some(parent) = link.parent {
+                let data = match link.joint {
+                    Some(joint) => {
+                        let q_pre = pregrasp[joint.index];
+                        let (lo, hi) = hand.joint_limits[joint.index];
+                        // Rapier's revolute coordinate turns the child by −θ about the
+                        // frames' X axis (checked by `tests/gripper.rs`: the fingers close
+                        // onto the box), so X is mapped to −axis to get `q = q_pre + θ`.
+                        let frame = Isometry3::from_parts(
+                            Translation3::identity(),
+                            x_to(&joint.axis_in_link),
+                        );
+                        let at_pregrasp = link.origin_in_parent
+                            * Isometry3::from_parts(
+                                Translation3::identity(),
+                                UnitQuaternion::from_axis_angle(&joint.axis_in_link, q_pre),
+                            );
+                        let mut data = GenericJoint::new(JointAxesMask::LOCKED_REVOLUTE_AXES);
+                        data.set_local_frame1(at_pregrasp * frame)
+                            .set_local_frame2(frame)
+                            .set_limits(JointAxis::AngX, [lo - q_pre, hi - q_pre])
+                            .set_motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                            .set_motor_position(
+                                JointAxis::AngX,
+                                0.0,
+                                config.joint_stiffness,
+                                config.joint_damping,
+                            )
+                            .set_motor_max_force(JointAxis::AngX, config.joint_max_torque);
+                        data
+                    }
+                    None => {
+                        let mut data = GenericJoint::new(JointAxesMask::LOCKED_FIXED_AXES);
+                        data.set_local_frame1(link.origin_in_parent);
+                        data
+                    }
+                };
+                let joint_handle = multibody_joints
+                    .insert(handles[parent], handle, data, true)
+                    .expect("a tree of links always forms a valid multibody");
+                if let Some(joint) = link.joint {
+                    joints.push((joint.index, joint_handle));
+                }
+            }
+            handles.push(handle);
+        }
+
+        let object_body = bodies.insert(RigidBodyBuilder::dynamic().can_sleep(false).build());
+        for piece in &object.pieces {
+            let collider = ColliderBuilder::new(piece.clone())
+                .density(object.density)
+                .friction(config.friction)
+                .collision_groups(object_groups)
+                .build();
+            colliders.insert_with_parent(collider, object_body, &mut bodies);
+        }
+        let object_start = *bodies[object_body].position();
+
+        Self {
+            params,
+            islands: IslandManager::new(),
+            broad_phase: DefaultBroadPhase::default(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints,
+            ccd: CCDSolver::new(),
+            object: object_body,
+            joints,
+            pregrasp: pregrasp.to_vec(),
+            object_start,
+            config: config.clone(),
+        }
+    }
+
+    /// Sets every joint motor's target to the hand configuration `target`.
+    fn set_targets(&mut self, target: &[f64]) {
+        for &(index, handle) in &self.joints {
+            if let Some((multibody, link_id)) = self.multibody_joints.get_mut(handle) {
+                if let Some(link) = multibody.link_mut(link_id) {
+                    link.joint.data.set_motor_position(
+                        JointAxis::AngX,
+                        target[index] - self.pregrasp[index],
+                        self.config.joint_stiffness,
+                        self.config.joint_damping,
+                    );
+                }
+            }
+        }
+    }
+
+    fn step(&mut self, pipeline: &mut PhysicsPipeline, steps: usize) {
+        let gravity = Vector3::zeros();
+        for _ in 0..steps {
+            pipeline.step(
+                &gravity,
+                &self.params,
+                &mut self.islands,
+                &mut self.broad_phase,
+                &mut self.narrow_phase,
+                &mut self.bodies,
+                &mut self.colliders,
+                &mut self.impulse_joints,
+                &mut self.multibody_joints,
+                &mut self.ccd,
+                &(),
+                &(),
+            );
+        }
+    }
+
+    /// Drives the motors from `from` to `to` through the configured waypoints.
+    fn drive(&mut self, pipeline: &mut PhysicsPipeline, from: &[f64], to: &[f64]) {
+        let waypoints = self.config.closing_waypoints;
+        let mut target = from.to_vec();
+        for w in 1..=waypoints {
+            let s = w as f64 / waypoints as f64;
+            for (t, (a, b)) in target.iter_mut().zip(from.iter().zip(to)) {
+                *t = a + (b - a) * s;
+            }
+            self.set_targets(&target);
+            self.step(pipeline, self.config.steps_per_waypoint);
+        }
+    }
+
+    /// Closes the hand: pregrasp → grasp → squeeze.
+    pub(crate) fn close(&mut self, grasp: &[f64], squeeze: &[f64]) {
+        let mut pipeline = PhysicsPipeline::new();
+        let pregrasp = self.pregrasp.clone();
+        self.drive(&mut pipeline, &pregrasp, grasp);
+        self.drive(&mut pipeline, grasp, squeeze);
+    }
+
+    /// Object displacement since the start: centre-of-mass translation (mm) and rotation (deg).
+    pub(crate) fn object_motion(&self) -> (f64, f64) {
+        let body = &self.bodies[self.object];
+        let com_in_body = body.mass_properties().local_mprops.local_com;
+        let moved = body.position() * com_in_body - self.object_start * com_in_body;
+        let turned = self.object_start.rotation.inverse() * body.rotation();
+        (moved.norm() * 1e3, turned.angle().to_degrees())
+    }
+
+    fn within_thresholds(&self, translation_mm: f64, rotation_deg: f64) -> bool {
+        translation_mm < self.config.max_translation_mm
+            && rotation_deg < self.config.max_rotation_deg
+    }
+
+    /// Pushes the object along `direction` (unit) with its weight for the configured duration,
+    /// stopping early once it has failed.
+    pub(crate) fn push(mut self, direction: Vector3<f64>) -> PushOutcome {
+        let mut pipeline = PhysicsPipeline::new();
+        let force = direction * (self.config.object_mass_kg * self.config.gravity);
+        self.bodies[self.object].add_force(force, true);
+        let total = (self.config.push_duration_s / self.config.dt).round() as usize;
+        let mut done = 0;
+        while done < total {
+            let chunk = self.config.check_every_steps.min(total - done);
+            self.step(&mut pipeline, chunk);
+            done += chunk;
+            let (t, r) = self.object_motion();
+            if !self.within_thresholds(t, r) || !t.is_finite() || !r.is_finite() {
+                break;
+            }
+        }
+        let (translation_mm, rotation_deg) = self.object_motion();
+        PushOutcome {
+            ok: translation_mm.is_finite()
+                && rotation_deg.is_finite()
+                && self.within_thresholds(translation_mm, rotation_deg),
+            translation_mm,
+            rotation_deg,
+        }
+    }
+}
+
+/// Runs the whole gravity test: closing, then each direction from a clone of the closed world.
+/// With `config.all_directions == false`, stops after the first failed direction.
+pub(crate) fn gravity_test(
+    hand: &HandSpec,
+    object: &SimObject,
+    palm_in_object: &Isometry3<f64>,
+    pregrasp: &[f64],
+    grasp: &[f64],
+    squeeze: &[f64],
+    config: &SimConfig,
+) -> BTreeMap<String, PushOutcome> {
+    let mut world = World::new(hand, object, palm_in_object, pregrasp, config);
+    world.close(grasp, squeeze);
+    let mut results = BTreeMap::new();
+    for (name, dir) in DIRECTIONS {
+        let outcome = world.clone().push(Vector3::from(dir));
+        results.insert(name.to_owned(), outcome);
+        if !outcome.ok && !config.all_directions {
+            break;
+        }
+    }
+    results
+}

@@ -1,0 +1,131 @@
+//! The validator on an analytic scene whose answers are known without running it: a box split
+//! into a lower and an upper part, held from above by a two-finger gripper whose pads touch
+//! the box's ±x faces exactly.
+
+use dexgrasp_validate::fixtures::{gripper, holding_scene, GripperDims, SplitBox};
+use dexgrasp_validate::{
+    ValidateConfig, Validator, REASON_PART_ALIGNMENT, REASON_PENETRATION, REASON_SELF_PENETRATION,
+};
+use nalgebra::{Isometry3, Translation3};
+
+const UPPER: usize = 1;
+const LOWER: usize = 0;
+
+fn scene() -> (SplitBox, Isometry3<f64>) {
+    let (object, _, palm) = holding_scene();
+    (object, palm)
+}
+
+fn touching_gripper() -> dexgrasp_validate::HandSpec {
+    holding_scene().1
+}
+
+#[test]
+fn a_touching_grasp_passes_every_check() {
+    let (object, palm) = scene();
+    let validator = Validator::new(&object, touching_gripper(), ValidateConfig::default()).unwrap();
+    let v = validator.validate(UPPER, &palm, &[0.0; 4]);
+    assert!(v.valid, "reasons: {:?}, gravity: {:?}", v.reasons, v.gravity);
+    assert!(v.pen_mm < 0.01, "pads only touch the faces, pen = {} mm", v.pen_mm);
+    assert_eq!(v.spen_mm, 0.0);
+    assert_eq!(v.gravity.len(), 6);
+    for (direction, g) in &v.gravity {
+        assert!(g.ok && g.translation_mm < 50.0 && g.rotation_deg < 15.0, "{direction}: {g:?}");
+    }
+    assert_eq!(v.contact_fingers, ["thumb", "index"]);
+    assert_eq!(v.caption, "Grasp the upper of the box object, with contacts on thumb and index");
+    assert!(v.touches_part && !v.grasps_part, "two fingers touch, fewer than three grasp");
+    // Two opposing point contacts cannot resist torque about the line joining them.
+    assert_eq!(v.q1, 0.0);
+    // The pregrasp opens (negative angles) and the squeeze mirrors it.
+    for (name, pre) in &v.pregrasp {
+        assert!(*pre < 0.0, "{name} not opened: {pre}");
+        assert!(
+            (v.squeeze[name] + pre).abs() < 1e-12,
+            "{name}: squeeze {} vs pre {pre}",
+            v.squeeze[name]
+        );
+    }
+}
+
+#[test]
+fn the_grasp_moved_ten_centimetres_off_fails_every_direction() {
+    let (object, palm) = scene();
+    // 10 cm off along each axis: no push direction can bring the object back into the hand
+    // within the 5 cm threshold.
+    let away = Translation3::new(0.10, 0.10, 0.10) * palm;
+    let validator = Validator::new(&object, touching_gripper(), ValidateConfig::default()).unwrap();
+    let v = validator.validate(UPPER, &away, &[0.0; 4]);
+    assert!(!v.valid);
+    assert_eq!(v.gravity.len(), 6);
+    for (direction, g) in &v.gravity {
+        assert!(!g.ok, "{direction} passed with nothing holding the object: {g:?}");
+        assert!(v.reasons.contains(&format!("gravity_{direction}")));
+    }
+    assert!(v.contact_fingers.is_empty());
+    assert_eq!(v.caption, "Grasp the upper of the box object");
+}
+
+#[test]
+fn the_grasp_pushed_one_centimetre_in_fails_penetration() {
+    let (object, palm) = scene();
+    // Shift the palm 1 cm along +x: the −x finger goes 1 cm into the box.
+    let pushed = Translation3::new(0.01, 0.0, 0.0) * palm;
+    let validator = Validator::new(&object, touching_gripper(), ValidateConfig::default()).unwrap();
+    let v = validator.validate(UPPER, &pushed, &[0.0; 4]);
+    assert!(v.reasons.contains(&REASON_PENETRATION.to_owned()), "{:?}", v.reasons);
+    // Exact depth is 10 mm; the pad face is sampled on a grid, so only float error remains.
+    assert!((v.pen_mm - 10.0).abs() < 1e-6, "pen = {} mm", v.pen_mm);
+    assert!(v.gravity.is_empty(), "the simulation must not run after a cheap check failed");
+}
+
+#[test]
+fn penetration_depth_matches_the_geometry() {
+    let (object, palm) = scene();
+    let validator = Validator::new(&object, touching_gripper(), ValidateConfig::default()).unwrap();
+    for depth_mm in [0.5, 2.0, 2.9, 3.1, 6.0] {
+        let pushed = Translation3::new(depth_mm * 1e-3, 0.0, 0.0) * palm;
+        let v = validator.validate(UPPER, &pushed, &[0.0; 4]);
+        assert!((v.pen_mm - depth_mm).abs() < 1e-6, "{depth_mm} mm in: pen = {}", v.pen_mm);
+        assert_eq!(v.reasons.contains(&REASON_PENETRATION.to_owned()), depth_mm >= 3.0);
+    }
+}
+
+#[test]
+fn a_grasp_of_the_upper_part_checked_against_the_lower_part_fails_alignment() {
+    let (object, palm) = scene();
+    let validator = Validator::new(&object, touching_gripper(), ValidateConfig::default()).unwrap();
+    let v = validator.validate(LOWER, &palm, &[0.0; 4]);
+    assert!(v.reasons.contains(&REASON_PART_ALIGNMENT.to_owned()), "{:?}", v.reasons);
+    assert!(!v.touches_part, "no finger is closer to the lower part");
+    assert!(v.gravity.is_empty());
+}
+
+#[test]
+fn self_penetration_is_the_exact_pad_overlap() {
+    let (object, _, _) = holding_scene();
+    let far = Isometry3::translation(1.0, 1.0, 1.0);
+    let mut config = ValidateConfig::default();
+    config.sim.enabled = false;
+    // Parallel pads 2 cm thick whose mid-planes are 2·hinge_x apart overlap by 2 cm − 2·hinge_x.
+    for (hinge_x, overlap_mm) in [(0.009, 2.0), (0.008, 4.0), (0.011, 0.0)] {
+        let hand = gripper(GripperDims { hinge_x, phalanx: 0.025, radius: 0.01 });
+        let validator = Validator::new(&object, hand, config.clone()).unwrap();
+        let v = validator.validate(UPPER, &far, &[0.0; 4]);
+        assert!((v.spen_mm - overlap_mm).abs() < 1e-3, "hinge {hinge_x}: spen = {}", v.spen_mm);
+        assert_eq!(v.reasons.contains(&REASON_SELF_PENETRATION.to_owned()), overlap_mm >= 3.0);
+    }
+}
+
+#[test]
+fn a_fresh_re_simulation_reproduces_the_cloned_world_bit_for_bit() {
+    let (object, palm) = scene();
+    let validator = Validator::new(&object, touching_gripper(), ValidateConfig::default()).unwrap();
+    let v = validator.validate(UPPER, &palm, &[0.0; 4]);
+    for (direction, cloned) in &v.gravity {
+        let fresh = validator.resimulate(UPPER, &palm, &[0.0; 4], direction).unwrap();
+        assert_eq!(fresh.translation_mm.to_bits(), cloned.translation_mm.to_bits(), "{direction}");
+        assert_eq!(fresh.rotation_deg.to_bits(), cloned.rotation_deg.to_bits(), "{direction}");
+        assert_eq!(fresh.ok, cloned.ok);
+    }
+}
