@@ -30,7 +30,9 @@ pub fn mug() -> RawMesh {
         &[(0.0, 0.0), (r, 0.0), (r, h), (r - wall, h), (r - wall, floor), (0.0, floor)],
         SEGMENTS,
     );
-    let handle = half_ring("handle", Point3::new(r, 0.0, 0.05), 0.028, 0.0075, 24, 16);
+    // The body's flat side facing +x is at the polygon's apothem.
+    let side = r * (std::f64::consts::PI / SEGMENTS as f64).cos();
+    let handle = half_ring("handle", Point3::new(side, 0.0, 0.05), 0.028, 0.0075, 24, 16);
     combine(&[body, handle])
 }
 

@@ -6,6 +6,8 @@
 //! Two documented departures from the paper, both making the box tighter, never looser:
 //! - x and −x give the same box, so the lattice's 256 directions are spread over a hemisphere
 //!   (twice the angular density of a full-sphere lattice).
+//! - The three coordinate axes are added to the candidates, and among equally tight boxes
+//!   (symmetric parts such as cylinders) the one closest to the coordinate axes is kept.
 //! - The best lattice direction is refined by a local pattern search (step halving from half the
 //!   lattice spacing down to 1e-5 rad), so a box part is recovered to within rounding rather than
 //!   the ~9° lattice spacing.
@@ -102,7 +104,16 @@ fn box_for_axis(points: &[Point3<f64>], x: &Vector3<f64>) -> Candidate {
             bhi = bhi.max(b);
         }
         let area = (ahi - alo) * (bhi - blo);
-        if best.as_ref().is_none_or(|(a, _, _)| area < *a) {
+        let better = match &best {
+            None => true,
+            Some((a, be, _)) => {
+                area < *a * (1.0 - TIE)
+                    || (area <= *a * (1.0 + TIE)
+                        && alignment(&(u * e.x + v * e.y))
+                            > alignment(&(u * be.x + v * be.y)) + 1e-12)
+            }
+        };
+        if better {
             best = Some((area, e, [alo, ahi, blo, bhi]));
         }
     }
@@ -115,6 +126,23 @@ fn box_for_axis(points: &[Point3<f64>], x: &Vector3<f64>) -> Candidate {
         lo: Vector3::new(xlo, alo, blo),
         hi: Vector3::new(xhi, ahi, bhi),
     }
+}
+
+/// Relative difference below which two boxes count as equally tight (1e-5: well above the
+/// rounding of coordinates stored with 7 decimals, well below any real difference in fit).
+const TIE: f64 = 1e-5;
+
+/// How close a unit vector is to a coordinate axis (1 when it is one).
+fn alignment(v: &Vector3<f64>) -> f64 {
+    v.amax()
+}
+
+/// Among equally tight boxes, the one closest to the coordinate axes wins, so symmetric parts
+/// (cylinders, whose boxes may turn freely) get reproducible, axis-aligned boxes when possible.
+fn better(c: &Candidate, best: &Candidate) -> bool {
+    let score = |c: &Candidate| c.axes.iter().map(alignment).sum::<f64>();
+    c.volume < best.volume * (1.0 - TIE)
+        || (c.volume <= best.volume * (1.0 + TIE) && score(c) > score(best) + 1e-12)
 }
 
 /// Unit vector obtained by tilting `x` by angles `(a, b)` rad about its two basis vectors.
@@ -134,13 +162,20 @@ pub fn fit_obb(points: &[Point3<f64>]) -> Option<Obb> {
         Ok((v, _)) if v.len() >= 4 => v,
         _ => points.to_vec(),
     };
-    let mut best = box_for_axis(&hull_points, &fibonacci_direction(0, OBB_DIRECTIONS));
-    for i in 1..OBB_DIRECTIONS {
-        let c = box_for_axis(&hull_points, &fibonacci_direction(i, OBB_DIRECTIONS));
-        if c.volume < best.volume {
-            best = c;
+    // The lattice plus the three coordinate axes (so axis-aligned parts get exact boxes).
+    let candidates = (0..OBB_DIRECTIONS).map(|i| fibonacci_direction(i, OBB_DIRECTIONS)).chain([
+        Vector3::x(),
+        Vector3::y(),
+        Vector3::z(),
+    ]);
+    let mut best: Option<Candidate> = None;
+    for x in candidates {
+        let c = box_for_axis(&hull_points, &x);
+        if best.as_ref().is_none_or(|b| better(&c, b)) {
+            best = Some(c);
         }
     }
+    let mut best = best?;
     // Local refinement around the best lattice direction (pattern search, step halving).
     let mut step = 0.08;
     while step > 1e-5 {
@@ -148,7 +183,7 @@ pub fn fit_obb(points: &[Point3<f64>]) -> Option<Obb> {
         let mut improved = false;
         for (a, b) in [(step, 0.0), (-step, 0.0), (0.0, step), (0.0, -step)] {
             let c = box_for_axis(&hull_points, &tilt(&x, a, b));
-            if c.volume < best.volume * (1.0 - 1e-12) {
+            if c.volume < best.volume * (1.0 - TIE) {
                 best = c;
                 improved = true;
             }

@@ -37,7 +37,7 @@ pub struct PrepareConfig {
     /// increased until the grid fits.
     pub sdf_max_nodes: usize,
     /// Nodes farther than this from the surface, m, are interpolated from a 4× coarser grid of
-    /// exact values instead of queried exactly (default 0.03). Within it every node is exact.
+    /// exact values instead of queried exactly (default 0.02). Within it every node is exact.
     pub sdf_exact_band: f64,
     /// Voxel cells along the longest side for the watertight repair (default 128).
     pub remesh_resolution: usize,
@@ -57,7 +57,7 @@ impl Default for PrepareConfig {
             sdf_spacing: 0.0025,
             sdf_margin: 0.05,
             sdf_max_nodes: 8_000_000,
-            sdf_exact_band: 0.03,
+            sdf_exact_band: 0.02,
             remesh_resolution: 128,
             vhacd_resolution: 48,
             vhacd_concavity: 0.01,
@@ -226,13 +226,14 @@ fn build_grid(mesh: &RawMesh, accel: &Accel, cfg: &PrepareConfig) -> SdfGrid {
         nodes.par_iter().map(exact).collect()
     });
     // A coarse cell is far when every corner is beyond band + cell diagonal (1-Lipschitz).
+    // The coarse interpolant is within one coarse-cell diagonal of the true value.
     let far_limit = cfg.sdf_exact_band + 4.0 * spacing * 3f64.sqrt();
     SdfGrid::build(lo, hi, spacing, |nodes| {
         nodes
             .par_iter()
             .map(|p| {
                 let approx = coarse.eval(p);
-                if approx.abs() > far_limit + 4.0 * spacing * 3f64.sqrt() {
+                if approx.abs() > far_limit {
                     approx
                 } else {
                     exact(p)

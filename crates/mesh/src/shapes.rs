@@ -36,7 +36,9 @@ pub fn cuboid(name: &str, center: Point3<f64>, half: Vector3<f64>) -> RawMesh {
 }
 
 /// Surface of revolution about the vertical axis through `base`: `profile` is a closed loop of
-/// `(radius, height)` points; points with radius 0 become poles.
+/// `(radius, height)` points; points with radius 0 become poles. Ring vertices sit at angles
+/// `(s + ½) · 2π / segments`, so for `segments` divisible by 4 the polygon has flat sides facing
+/// ±x and ±y and its tightest box is axis-aligned, with half-width `radius · cos(π / segments)`.
 pub fn revolve(name: &str, base: Point3<f64>, profile: &[(f64, f64)], segments: usize) -> RawMesh {
     let mut vertices = Vec::new();
     // Vertex ids of each profile point: one pole or a ring of `segments`.
@@ -49,7 +51,7 @@ pub fn revolve(name: &str, base: Point3<f64>, profile: &[(f64, f64)], segments: 
             } else {
                 (0..segments)
                     .map(|s| {
-                        let t = TAU * s as f64 / segments as f64;
+                        let t = TAU * (s as f64 + 0.5) / segments as f64;
                         vertices.push(base + Vector3::new(r * t.cos(), r * t.sin(), z));
                         (vertices.len() - 1) as u32
                     })
@@ -98,7 +100,9 @@ pub fn sphere(
     let profile: Vec<(f64, f64)> = (0..=stacks)
         .map(|i| {
             let a = std::f64::consts::PI * i as f64 / stacks as f64;
-            (radius * a.sin(), -radius * a.cos())
+            // Exact poles: sin(π) is not 0 in floating point.
+            let r = if i == 0 || i == stacks { 0.0 } else { radius * a.sin() };
+            (r, -radius * a.cos())
         })
         .collect();
     revolve(name, center, &profile, segments)
@@ -132,7 +136,7 @@ pub fn half_ring(
             faces.push([ring(i, s), ring(i + 1, s + 1), ring(i, s + 1)]);
         }
     }
-    for (i, flip) in [(0usize, false), (steps, true)] {
+    for (i, flip) in [(0usize, true), (steps, false)] {
         let c = vertices.len() as u32;
         let phi = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * i as f64 / steps as f64;
         vertices.push(center + Vector3::new(phi.cos(), 0.0, phi.sin()) * arc);

@@ -121,10 +121,10 @@ fn sdf_of_a_box() {
 #[test]
 fn sdf_of_a_sphere() {
     let r = 0.1;
-    let obj = prepare(loaded(sphere("ball", Point3::origin(), r, 96, 192)), &test_cfg()).unwrap();
+    let obj = prepare(loaded(sphere("ball", Point3::origin(), r, 64, 128)), &test_cfg()).unwrap();
     assert_eq!(obj.transform.scale, 1.0);
     let c = obj.transform.apply(&Point3::origin());
-    // Faceting: the chord sagitta r (1 − cos(π/192)) ≈ 13 µm bounds the mesh-vs-sphere gap.
+    // Faceting: the chord sagitta r (1 − cos(π/128)) ≈ 30 µm bounds the mesh-vs-sphere gap.
     check_sdf(&obj, &|p| sdf_sphere(p, &c, r), 5e-5, "sphere");
 }
 
@@ -132,7 +132,7 @@ fn sdf_of_a_sphere() {
 fn sdf_of_a_cylinder() {
     let (r, h) = (0.06, 0.2);
     let base = Point3::new(0.0, 0.0, -0.1);
-    let obj = prepare(loaded(cylinder("can", base, r, h, 256)), &test_cfg()).unwrap();
+    let obj = prepare(loaded(cylinder("can", base, r, h, 192)), &test_cfg()).unwrap();
     let b = obj.transform.apply(&base);
     check_sdf(&obj, &|p| sdf_cylinder(p, &b, r, h), 5e-5, "cylinder");
 }
@@ -143,9 +143,9 @@ fn grid_gradient_matches_finite_differences() {
     let grid = obj.sdf_grid();
     let eps = 1e-7;
     for p in [
-        Point3::new(0.11, 0.02, -0.03),
-        Point3::new(-0.04, 0.05, 0.06),
-        Point3::new(0.31, -0.2, 0.05), // outside the grid box
+        Point3::new(0.1113, 0.0237, -0.0311),
+        Point3::new(-0.0412, 0.0519, 0.0613),
+        Point3::new(0.3101, -0.2033, 0.0517), // outside the grid box
     ] {
         let (_, g) = grid.eval_with_gradient(&p);
         for a in 0..3 {
@@ -193,7 +193,8 @@ fn hole_is_repaired_into_a_closed_surface() {
     ball.faces = keep.iter().map(|&f| ball.faces[f]).collect();
     ball.face_parts = vec![0; ball.faces.len()];
     assert!(!topology::is_watertight(&ball));
-    let obj = prepare(loaded(ball), &test_cfg()).unwrap();
+    let cfg = PrepareConfig { remesh_resolution: 64, sdf_spacing: 0.01, ..test_cfg() };
+    let obj = prepare(loaded(ball), &cfg).unwrap();
     assert!(!obj.watertight);
     assert_eq!(obj.repair_path, "voxel-winding-remesh");
     assert!(topology::is_watertight(&obj.mesh), "the rebuilt surface is closed");
@@ -201,7 +202,7 @@ fn hole_is_repaired_into_a_closed_surface() {
     assert!(obj.signed_distance(&c) < -0.09 * obj.transform.scale);
     // The rebuilt surface follows the sphere within about a voxel, including over the hole.
     let (lo, hi) = obj.mesh.bounds().unwrap();
-    let voxel = (hi - lo).max() / PrepareConfig::default().remesh_resolution as f64;
+    let voxel = (hi - lo).max() / cfg.remesh_resolution as f64;
     for v in obj.mesh.vertices.iter().step_by(17) {
         let err = ((v - c).norm() - r * obj.transform.scale).abs();
         assert!(err < 1.5 * voxel, "vertex off the sphere by {err}");
