@@ -1,0 +1,55 @@
+//! The state every handler shares.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use dexgrasp_store::{PgPool, Store};
+
+use crate::metrics::Metrics;
+use crate::CoordinatorConfig;
+
+/// Shared by the gRPC service, the REST router and the background loops. Cheap to clone.
+#[derive(Clone)]
+pub struct AppState {
+    /// The job queue and results.
+    pub store: Arc<dyn Store>,
+    /// The database pool, for read models outside the [`Store`] trait.
+    pub pool: PgPool,
+    /// Settings.
+    pub config: Arc<CoordinatorConfig>,
+    /// Prometheus metrics (render with [`Metrics::render`]).
+    pub metrics: Arc<Metrics>,
+    draining: Arc<AtomicBool>,
+}
+
+impl AppState {
+    /// State over `store` (whose database is `pool`).
+    pub fn new(store: Arc<dyn Store>, pool: PgPool, config: CoordinatorConfig) -> Self {
+        Self {
+            store,
+            pool,
+            config: Arc::new(config),
+            metrics: Arc::new(Metrics::new()),
+            draining: Arc::new(AtomicBool::new(false)),
+        }
+    }
+
+    /// Whether shutdown has begun: no new leases, `/readyz` and gRPC health report not ready.
+    pub fn is_draining(&self) -> bool {
+        self.draining.load(Ordering::SeqCst)
+    }
+
+    /// Marks the coordinator as draining.
+    pub fn start_draining(&self) {
+        self.draining.store(true, Ordering::SeqCst);
+    }
+}
+
+impl std::fmt::Debug for AppState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AppState")
+            .field("config", &self.config)
+            .field("draining", &self.is_draining())
+            .finish()
+    }
+}
