@@ -1,0 +1,718 @@
+//! The dataset REST API end to end: real PostgreSQL (a fresh database per test), the real router
+//! served over HTTP on a free loopback port, batches uploaded as multipart like `dexgrasp submit`
+//! does. Grasps are ingested through the store's completion API (as the coordinator does when a
+//! validation job finishes), so read tests do not wait on synthesis; their generator below is
+//! the independent truth the answers are checked against.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Duration;
+
+use dexgrasp_coordinator::rest::{router_with, ApiContext, RestConfig};
+use dexgrasp_format::{GraspRecord, Validation, Wrist};
+use dexgrasp_store::testing::TestDatabase;
+use dexgrasp_store::{ClaimRequest, Completion, PartYield, PgStore, PgStoreConfig, Store};
+use serde_json::{json, Value};
+
+const OPERATOR: &str = "operator-secret";
+const READER: &str = "reader-secret";
+
+/// A closed box `[x0,x1]×[y0,y1]×[z0,z1]` as OBJ faces (outward, counter-clockwise), vertex
+/// indices starting at `base + 1`.
+fn obj_box(base: usize, lo: [f64; 3], hi: [f64; 3]) -> (String, String) {
+    let mut v = String::new();
+    for i in 0..8 {
+        let x = if i & 1 == 0 { lo[0] } else { hi[0] };
+        let y = if i & 2 == 0 { lo[1] } else { hi[1] };
+        let z = if i & 4 == 0 { lo[2] } else { hi[2] };
+        v.push_str(&format!("v {x} {y} {z}\n"));
+    }
+    // Corner index = x + 2y + 4z.
+    let quads =
+        [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let mut f = String::new();
+    for q in quads {
+        let [a, b, c, d] = q.map(|i| i + base + 1);
+        f.push_str(&format!("f {a} {b} {c}\nf {a} {c} {d}\n"));
+    }
+    (v, f)
+}
+
+/// A "mug": a body box and a handle box as OBJ groups.
+fn mug_obj() -> String {
+    let (v1, f1) = obj_box(0, [0.0, 0.0, 0.0], [0.08, 0.08, 0.1]);
+    let (v2, f2) = obj_box(8, [0.09, 0.03, 0.02], [0.11, 0.05, 0.08]);
+    format!("{v1}{v2}g body\n{f1}g handle\n{f2}")
+}
+
+/// A "bottle": one box, one group.
+fn bottle_obj() -> String {
+    let (v, f) = obj_box(0, [0.0, 0.0, 0.0], [0.06, 0.06, 0.25]);
+    format!("{v}g body\n{f}")
+}
+
+struct App {
+    db: TestDatabase,
+    base: String,
+    http: reqwest::Client,
+    store: Arc<PgStore>,
+    server: tokio::task::JoinHandle<()>,
+}
+
+impl App {
+    async fn spawn(config: RestConfig) -> App {
+        let db = TestDatabase::create(16).await.expect("fresh test database");
+        let store = Arc::new(PgStore::new(db.pool().clone(), PgStoreConfig::default()));
+        let ctx = ApiContext::new(
+            db.pool().clone(),
+            store.clone(),
+            config,
+            Arc::new(AtomicBool::new(false)),
+            prometheus::Registry::new(),
+        );
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
+        let base = format!("http://{}", listener.local_addr().expect("addr"));
+        let router = router_with(ctx);
+        let server = tokio::spawn(async move {
+            axum::serve(listener, router).await.expect("serve");
+        });
+        App { db, base, http: reqwest::Client::new(), store, server }
+    }
+
+    async fn standard() -> App {
+        App::spawn(RestConfig { operator_token: Some(OPERATOR.into()), ..RestConfig::default() })
+            .await
+    }
+
+    async fn finish(self) {
+        self.server.abort();
+        self.db.drop_database().await.expect("drop test database");
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    async fn get(&self, path: &str) -> (u16, Value) {
+        let response = self.http.get(self.url(path)).send().await.expect("GET");
+        let status = response.status().as_u16();
+        (status, response.json().await.unwrap_or(Value::Null))
+    }
+
+    async fn upload(
+        &self,
+        manifest: &Value,
+        files: &[(&str, Vec<u8>)],
+        token: Option<&str>,
+    ) -> (u16, Value) {
+        let mut form = reqwest::multipart::Form::new().text("manifest", manifest.to_string());
+        for (name, bytes) in files {
+            form = form.part(
+                "file",
+                reqwest::multipart::Part::bytes(bytes.clone()).file_name((*name).to_owned()),
+            );
+        }
+        let mut request = self.http.post(self.url("/v1/batches")).multipart(form);
+        if let Some(token) = token {
+            request = request.bearer_auth(token);
+        }
+        let response = request.send().await.expect("POST /v1/batches");
+        let status = response.status().as_u16();
+        (status, response.json().await.unwrap_or(Value::Null))
+    }
+
+    async fn upload_two_objects(&self, name: &str) -> Value {
+        let manifest = json!({
+            "name": name,
+            "options": {"styles": ["wrap", "pinch"], "inits_per_part": 8, "seed": 11},
+            "objects": [
+                {"name": "mug", "mesh": "mug.obj", "category": "mug"},
+                {"name": "bottle", "mesh": "bottle.obj", "category": "bottle"},
+            ]
+        });
+        let files =
+            [("mug.obj", mug_obj().into_bytes()), ("bottle.obj", bottle_obj().into_bytes())];
+        let (status, body) = self.upload(&manifest, &files, Some(OPERATOR)).await;
+        assert_eq!(status, 201, "upload: {body}");
+        body
+    }
+
+    /// Row counts of the tables an upload writes.
+    async fn stored_counts(&self) -> [i64; 4] {
+        let mut out = [0; 4];
+        for (i, table) in ["batches", "objects", "jobs", "artifacts"].iter().enumerate() {
+            out[i] = sqlx::query_scalar(&format!("SELECT count(*) FROM {table}"))
+                .fetch_one(self.db.pool())
+                .await
+                .expect("count");
+        }
+        out
+    }
+
+    /// Claims the batch's prepare jobs and completes each with `per_object` generated grasps.
+    async fn ingest(&self, batch: &Value, per_object: u64) -> Vec<Generated> {
+        let mut objects: BTreeMap<String, (String, String, Vec<String>)> = BTreeMap::new();
+        for o in batch["objects"].as_array().expect("objects") {
+            let parts = o["parts"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p.as_str().unwrap().to_owned())
+                .collect();
+            objects.insert(
+                o["id"].as_str().unwrap().to_owned(),
+                (
+                    o["name"].as_str().unwrap().to_owned(),
+                    o["category"].as_str().unwrap().to_owned(),
+                    parts,
+                ),
+            );
+        }
+        let claimed = self
+            .store
+            .claim(&ClaimRequest {
+                worker_id: "api-test".into(),
+                kinds: vec!["prepare_object".into()],
+                limit: 100,
+                lease_duration: Duration::from_secs(60),
+            })
+            .await
+            .expect("claim");
+        let mut generated = Vec::new();
+        for job in claimed {
+            let object_id = job.object_id.expect("job object").to_string();
+            let Some((_, category, parts)) = objects.get(&object_id) else { continue };
+            let records: Vec<Generated> =
+                (0..per_object).map(|i| Generated::new(&object_id, category, parts, i)).collect();
+            let mut yields: BTreeMap<(String, String), PartYield> = BTreeMap::new();
+            for g in &records {
+                let y = yields
+                    .entry((g.record.part.clone(), g.record.style.clone()))
+                    .or_insert_with(|| PartYield {
+                        part: g.record.part.clone(),
+                        style: g.record.style.clone(),
+                        ..PartYield::default()
+                    });
+                // Three candidates validated per stored grasp: yield 1/3 by construction.
+                y.candidates += 3;
+                y.valid += 1;
+            }
+            let completion = Completion {
+                grasps: records.iter().map(|g| g.record.clone()).collect(),
+                yields: yields.into_values().collect(),
+                ..Completion::default()
+            };
+            self.store.complete(job.lease, completion).await.expect("complete");
+            generated.extend(records);
+        }
+        generated
+    }
+
+    /// Every item of `/v1/grasps?query` through pages of `limit`.
+    async fn all_grasps(&self, query: &str, limit: u32) -> Vec<Value> {
+        let mut items = Vec::new();
+        let mut cursor: Option<String> = None;
+        loop {
+            let mut path = format!("/v1/grasps?limit={limit}");
+            if !query.is_empty() {
+                path.push('&');
+                path.push_str(query);
+            }
+            if let Some(c) = &cursor {
+                path.push_str(&format!("&cursor={c}"));
+            }
+            let (status, page) = self.get(&path).await;
+            assert_eq!(status, 200, "{path}: {page}");
+            let page_items = page["items"].as_array().expect("items").clone();
+            assert!(page_items.len() <= limit as usize);
+            items.extend(page_items);
+            match page["next_cursor"].as_str() {
+                Some(c) => cursor = Some(c.to_owned()),
+                None => break,
+            }
+        }
+        items
+    }
+}
+
+/// One generated grasp and the facts the filters select on.
+#[derive(Debug, Clone)]
+struct Generated {
+    object_id: String,
+    record: GraspRecord,
+}
+
+const FINGERS: [&str; 5] = ["thumb", "index", "middle", "ring", "little"];
+
+impl Generated {
+    fn new(object_id: &str, category: &str, parts: &[String], i: u64) -> Self {
+        let part = parts[(i as usize) % parts.len()].clone();
+        let style = if i % 2 == 0 { "wrap" } else { "pinch" };
+        // Fingers: thumb always, plus index when i%3 != 0, plus middle when i%4 == 0.
+        let mut fingers = vec!["thumb".to_owned()];
+        if i % 3 != 0 {
+            fingers.push(FINGERS[1].into());
+        }
+        if i % 4 == 0 {
+            fingers.push(FINGERS[2].into());
+        }
+        let q1 = (i % 10) as f64 / 100.0;
+        let pen_mm = (i % 7) as f64 * 0.5;
+        let spen_mm = (i % 5) as f64 * 0.25;
+        let record = GraspRecord {
+            schema: dexgrasp_format::SCHEMA_VERSION,
+            object: category.to_owned(),
+            part: part.clone(),
+            style: style.into(),
+            seed: 11,
+            index: i,
+            hand: "shadow_right".into(),
+            object_transform: None,
+            wrist: Wrist {
+                translation: [0.0, 0.0, 0.1 + i as f64 * 1e-3],
+                quat_wxyz: [1.0, 0.0, 0.0, 0.0],
+            },
+            joints: BTreeMap::from([("rh_FFJ3".to_owned(), 0.1 * i as f64)]),
+            energy: BTreeMap::new(),
+            config_hash: String::new(),
+            validation: Some(Validation {
+                valid: true,
+                reasons: vec![],
+                pen_mm,
+                spen_mm,
+                gravity: BTreeMap::new(),
+                q1,
+                contact_fingers: fingers.clone(),
+                touches_part: true,
+                grasps_part: fingers.len() >= 3,
+                caption: format!("Grasp the {part} of the {category} object"),
+                pregrasp: BTreeMap::new(),
+                squeeze: BTreeMap::new(),
+            }),
+        };
+        Generated { object_id: object_id.to_owned(), record }
+    }
+
+    fn key(&self) -> (String, u64) {
+        (self.object_id.clone(), self.record.index)
+    }
+
+    fn validation(&self) -> &Validation {
+        self.record.validation.as_ref().expect("validated")
+    }
+}
+
+fn key_of(item: &Value) -> (String, u64) {
+    (
+        item["object_id"].as_str().expect("object_id").to_owned(),
+        item["index"].as_u64().expect("index"),
+    )
+}
+
+fn keys(items: &[Value]) -> BTreeSet<(String, u64)> {
+    items.iter().map(key_of).collect()
+}
+
+#[tokio::test]
+async fn every_filter_selects_exactly_the_matching_grasps() {
+    let app = App::standard().await;
+    let batch = app.upload_two_objects("filters").await;
+    let batch_id = batch["id"].as_str().unwrap().to_owned();
+    let all = app.ingest(&batch, 40).await;
+    assert_eq!(all.len(), 80);
+    let mug_id = all.iter().find(|g| g.record.object == "mug").unwrap().object_id.clone();
+
+    type Pred = Box<dyn Fn(&Generated) -> bool>;
+    let cases: Vec<(String, Pred)> = vec![
+        (String::new(), Box::new(|_| true)),
+        (
+            format!("object={mug_id}"),
+            Box::new({
+                let m = mug_id.clone();
+                move |g| g.object_id == m
+            }),
+        ),
+        (format!("batch={batch_id}"), Box::new(|_| true)),
+        ("category=bottle".into(), Box::new(|g| g.record.object == "bottle")),
+        ("part=handle".into(), Box::new(|g| g.record.part == "handle")),
+        ("style=pinch".into(), Box::new(|g| g.record.style == "pinch")),
+        (
+            "finger=index".into(),
+            Box::new(|g| g.validation().contact_fingers.iter().any(|f| f == "index")),
+        ),
+        (
+            "finger=index&finger=middle".into(),
+            Box::new(|g| {
+                let f = &g.validation().contact_fingers;
+                f.iter().any(|x| x == "index") && f.iter().any(|x| x == "middle")
+            }),
+        ),
+        ("min_q1=0.05".into(), Box::new(|g| g.validation().q1 >= 0.05)),
+        ("max_pen_mm=1.0".into(), Box::new(|g| g.validation().pen_mm <= 1.0)),
+        (
+            "category=mug&style=wrap&min_q1=0.02&max_pen_mm=2".into(),
+            Box::new(|g| {
+                g.record.object == "mug"
+                    && g.record.style == "wrap"
+                    && g.validation().q1 >= 0.02
+                    && g.validation().pen_mm <= 2.0
+            }),
+        ),
+    ];
+    for (query, pred) in &cases {
+        let expected: BTreeSet<(String, u64)> =
+            all.iter().filter(|g| pred(g)).map(Generated::key).collect();
+        let got = app.all_grasps(query, 13).await;
+        assert_eq!(got.len(), expected.len(), "`{query}`: no duplicates, right count");
+        assert_eq!(keys(&got), expected, "`{query}`");
+        assert!(!expected.is_empty() || query.contains("finger=index&finger=middle"));
+    }
+
+    // Items carry the JSON Lines field names and parse as records; one grasp by id matches.
+    let first = &app.all_grasps("part=handle", 5).await[0];
+    let record: GraspRecord = serde_json::from_value(first.clone()).expect("a GraspRecord");
+    assert_eq!(record.part, "handle");
+    let (status, one) = app.get(&format!("/v1/grasps/{}", first["id"])).await;
+    assert_eq!(status, 200);
+    assert_eq!(&one, first);
+
+    // Malformed filter values and unknown parameters are 400s in the one error shape.
+    for bad in ["min_q1=abc", "object=not-a-uuid", "colour=red", "limit=0", "cursor=zzz"] {
+        let (status, body) = app.get(&format!("/v1/grasps?{bad}")).await;
+        assert_eq!(status, 400, "{bad}: {body}");
+        assert!(body["error"]["message"].as_str().is_some_and(|m| !m.is_empty()), "{bad}");
+    }
+    app.finish().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn paging_by_seven_returns_each_grasp_once_while_another_batch_inserts() {
+    let app = App::standard().await;
+    let first = app.upload_two_objects("first").await;
+    let existing = app.ingest(&first, 50).await;
+
+    // Another batch inserts while we page: upload, then complete its jobs one object at a time.
+    let second = app.upload_two_objects("second").await;
+    let store = app.store.clone();
+    let writer = {
+        tokio::spawn(async move {
+            let claimed = store
+                .claim(&ClaimRequest {
+                    worker_id: "writer".into(),
+                    kinds: vec!["prepare_object".into()],
+                    limit: 100,
+                    lease_duration: Duration::from_secs(60),
+                })
+                .await
+                .expect("claim");
+            let objects = second["objects"].as_array().unwrap().clone();
+            for job in claimed {
+                let id = job.object_id.unwrap().to_string();
+                let o = objects.iter().find(|o| o["id"] == id.as_str()).unwrap();
+                let parts: Vec<String> = o["parts"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|p| p.as_str().unwrap().to_owned())
+                    .collect();
+                let grasps = (0..200)
+                    .map(|i| Generated::new(&id, o["category"].as_str().unwrap(), &parts, i).record)
+                    .collect();
+                store
+                    .complete(job.lease, Completion { grasps, ..Completion::default() })
+                    .await
+                    .expect("complete");
+                tokio::task::yield_now().await;
+            }
+        })
+    };
+    let paged = app.all_grasps("", 7).await;
+    writer.await.expect("writer");
+
+    let ids: Vec<i64> = paged.iter().map(|g| g["id"].as_i64().unwrap()).collect();
+    let unique: BTreeSet<i64> = ids.iter().copied().collect();
+    assert_eq!(unique.len(), ids.len(), "no grasp returned twice");
+    assert!(ids.windows(2).all(|w| w[0] < w[1]), "id order");
+    let seen = keys(&paged);
+    for g in &existing {
+        assert!(
+            seen.contains(&g.key()),
+            "grasp {:?} that existed before paging was returned",
+            g.key()
+        );
+    }
+    app.finish().await;
+}
+
+#[tokio::test]
+async fn stats_agree_with_rows_and_export_matches_the_query() {
+    let app = App::standard().await;
+    let batch = app.upload_two_objects("stats").await;
+    app.ingest(&batch, 30).await;
+
+    let rows = app.all_grasps("", 1000).await;
+    let (status, stats) = app.get("/v1/stats").await;
+    assert_eq!(status, 200, "{stats}");
+    assert_eq!(stats["objects"], 2);
+    assert_eq!(stats["parts"], 3, "mug: body + handle; bottle: body");
+    assert_eq!(stats["grasps"].as_u64(), Some(rows.len() as u64));
+    for style in stats["styles"].as_array().unwrap() {
+        let name = style["style"].as_str().unwrap();
+        let of_style: Vec<&Value> = rows.iter().filter(|r| r["style"] == name).collect();
+        assert_eq!(style["grasps"].as_u64(), Some(of_style.len() as u64), "{name}");
+        let mean = |field: &str| {
+            of_style.iter().map(|r| r["validation"][field].as_f64().unwrap()).sum::<f64>()
+                / of_style.len() as f64
+        };
+        for (stat, field) in
+            [("mean_pen_mm", "pen_mm"), ("mean_spen_mm", "spen_mm"), ("mean_q1", "q1")]
+        {
+            let got = style[stat].as_f64().unwrap();
+            assert!((got - mean(field)).abs() < 1e-9, "{name} {stat}: {got} vs {}", mean(field));
+        }
+        let y = style["yield"].as_f64().unwrap();
+        assert!((y - 1.0 / 3.0).abs() < 1e-12, "yield of {name}: {y}");
+    }
+    let batch_id = batch["id"].as_str().unwrap();
+    let (_, scoped) = app.get(&format!("/v1/stats?batch={batch_id}")).await;
+    assert_eq!(scoped["grasps"], stats["grasps"]);
+    let (status, _) = app.get(&format!("/v1/stats?batch={}", uuid::Uuid::new_v4())).await;
+    assert_eq!(status, 404);
+
+    // Export: JSON Lines, each line a GraspRecord, exactly the query's grasps in the same order.
+    let query = "category=mug&style=wrap";
+    let response = app.http.get(app.url(&format!("/v1/export?{query}"))).send().await.unwrap();
+    assert_eq!(response.status(), 200);
+    assert_eq!(response.headers()["content-type"], "application/x-ndjson");
+    let text = response.text().await.unwrap();
+    let lines: Vec<Value> =
+        text.lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
+    for line in &lines {
+        let record: GraspRecord = serde_json::from_value(line.clone()).expect("GraspRecord line");
+        assert_eq!((record.object.as_str(), record.style.as_str()), ("mug", "wrap"));
+    }
+    assert_eq!(lines, app.all_grasps(query, 7).await);
+    app.finish().await;
+}
+
+#[tokio::test]
+async fn missing_or_wrong_token_is_401_and_stores_nothing() {
+    let app = App::spawn(RestConfig {
+        operator_token: Some(OPERATOR.into()),
+        read_token: Some(READER.into()),
+        ..RestConfig::default()
+    })
+    .await;
+    let manifest = json!({"objects": [{"name": "mug", "mesh": "mug.obj"}]});
+    let files = [("mug.obj", mug_obj().into_bytes())];
+    let before = app.stored_counts().await;
+    for (token, status) in [(None, 401), (Some("wrong"), 401), (Some(READER), 403)] {
+        let (got, body) = app.upload(&manifest, &files, token).await;
+        assert_eq!(got, status, "{token:?}: {body}");
+        assert!(body["error"]["code"].is_string());
+    }
+    assert_eq!(app.stored_counts().await, before, "nothing stored");
+    // Gated reads: no token → 401; the read token or the operator token → 200.
+    let (status, _) = app.get("/v1/batches").await;
+    assert_eq!(status, 401);
+    for token in [READER, OPERATOR] {
+        let r = app.http.get(app.url("/v1/grasps")).bearer_auth(token).send().await.unwrap();
+        assert_eq!(r.status(), 200);
+    }
+    let (status, _) = app.get("/healthz").await;
+    assert_eq!(status, 200, "probes need no token");
+    app.finish().await;
+}
+
+#[tokio::test]
+async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
+    let app = App::spawn(RestConfig {
+        operator_token: Some(OPERATOR.into()),
+        max_upload_bytes: 64 * 1024,
+        ..RestConfig::default()
+    })
+    .await;
+    let before = app.stored_counts().await;
+
+    // Garbage mesh next to a good one: 422, the bad object named, nothing stored.
+    let manifest = json!({"objects": [
+        {"name": "mug", "mesh": "mug.obj"},
+        {"name": "junk", "mesh": "junk.obj"}]});
+    let files = [
+        ("mug.obj", mug_obj().into_bytes()),
+        ("junk.obj", b"v 0 0 0\nf 1 2 9\nthis is not a mesh\n".to_vec()),
+    ];
+    let (status, body) = app.upload(&manifest, &files, Some(OPERATOR)).await;
+    assert_eq!(status, 422, "{body}");
+    assert_eq!(body["error"]["code"], "invalid_objects");
+    let details = body["error"]["details"].as_array().expect("details");
+    assert_eq!(details.len(), 1);
+    assert_eq!(details[0]["object"], "junk");
+
+    // Malformed manifests: 400 malformed_manifest.
+    for manifest in [
+        json!("not an object"),
+        json!({"objects": []}),
+        json!({"objects": [{"name": "x"}]}),
+        json!({"objects": [{"name": "m", "mesh": "mug.obj"}], "colour": 1}),
+    ] {
+        let (status, body) =
+            app.upload(&manifest, &[("mug.obj", mug_obj().into_bytes())], Some(OPERATOR)).await;
+        assert_eq!(status, 400, "{manifest}: {body}");
+        assert_eq!(body["error"]["code"], "malformed_manifest", "{manifest}");
+    }
+    // A referenced file that was not uploaded: 422 naming the object.
+    let (status, body) = app
+        .upload(&json!({"objects": [{"name": "m", "mesh": "gone.obj"}]}), &[], Some(OPERATOR))
+        .await;
+    assert_eq!(status, 422, "{body}");
+
+    // Oversize body: 413.
+    let big = vec![b'#'; 200 * 1024];
+    let (status, body) = app
+        .upload(
+            &json!({"objects": [{"name": "m", "mesh": "big.obj"}]}),
+            &[("big.obj", big)],
+            Some(OPERATOR),
+        )
+        .await;
+    assert_eq!(status, 413, "{body}");
+    assert_eq!(body["error"]["code"], "payload_too_large");
+
+    assert_eq!(app.stored_counts().await, before, "nothing stored by any refused upload");
+
+    // Unknown ids: 404 in the error shape.
+    let unknown = uuid::Uuid::new_v4();
+    for path in [
+        format!("/v1/batches/{unknown}"),
+        format!("/v1/objects/{unknown}"),
+        format!("/v1/objects/{unknown}/mesh"),
+        "/v1/grasps/999999".to_owned(),
+        "/v1/grasps/abc".to_owned(),
+        "/v1/nowhere".to_owned(),
+    ] {
+        let (status, body) = app.get(&path).await;
+        assert_eq!(status, 404, "{path}: {body}");
+        assert_eq!(body["error"]["code"], "not_found", "{path}");
+    }
+    let r = app
+        .http
+        .post(app.url(&format!("/v1/batches/{unknown}/cancel")))
+        .bearer_auth(OPERATOR)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 404);
+    assert_eq!(app.stored_counts().await, before);
+    app.finish().await;
+}
+
+#[tokio::test]
+async fn batch_progress_objects_mesh_cancel_and_requeue() {
+    let app = App::standard().await;
+    let batch = app.upload_two_objects("progress").await;
+    let id = batch["id"].as_str().unwrap();
+    let (status, progress) = app.get(&format!("/v1/batches/{id}")).await;
+    assert_eq!(status, 200);
+    assert_eq!(progress["state"], "queued");
+    assert_eq!(progress["jobs"]["available"], 2);
+    assert_eq!(progress["objects"]["total"], 2);
+
+    let (_, objects) = app.get(&format!("/v1/objects?batch={id}&category=mug")).await;
+    let items = objects["items"].as_array().unwrap();
+    assert_eq!(items.len(), 1);
+    let mug = items[0]["id"].as_str().unwrap();
+    let (status, detail) = app.get(&format!("/v1/objects/{mug}")).await;
+    assert_eq!(status, 200);
+    let parts: BTreeSet<&str> =
+        detail["parts"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
+    assert_eq!(parts, BTreeSet::from(["body", "handle"]));
+
+    // The normalised mesh: 16 vertices, 24 faces; diagonal of the bounding box clipped into
+    // DexGraspNet 3.0's [0.20, 0.50] m (the raw mug's diagonal is about 0.16 m, so 0.20 m).
+    let obj = app
+        .http
+        .get(app.url(&format!("/v1/objects/{mug}/mesh")))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    let vertices: Vec<[f64; 3]> = obj
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|l| {
+            let c: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [c[0], c[1], c[2]]
+        })
+        .collect();
+    assert_eq!(vertices.len(), 16);
+    assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 24);
+    let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+    for v in &vertices {
+        for k in 0..3 {
+            lo[k] = lo[k].min(v[k]);
+            hi[k] = hi[k].max(v[k]);
+        }
+    }
+    let diagonal = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
+    assert!((diagonal - 0.20).abs() < 1e-9, "normalised diagonal {diagonal}");
+
+    let cancel = |path: String| {
+        let http = app.http.clone();
+        async move { http.post(path).bearer_auth(OPERATOR).send().await.unwrap() }
+    };
+    let r = cancel(app.url(&format!("/v1/batches/{id}/cancel"))).await;
+    assert_eq!(r.status(), 200);
+    let (_, progress) = app.get(&format!("/v1/batches/{id}")).await;
+    assert_eq!(progress["state"], "cancelled");
+    assert_eq!(progress["jobs"]["cancelled"], 2);
+    let r = cancel(app.url(&format!("/v1/batches/{id}/requeue"))).await;
+    assert_eq!(r.status(), 409);
+    let r = app.http.post(app.url(&format!("/v1/batches/{id}/cancel"))).send().await.unwrap();
+    assert_eq!(r.status(), 401);
+
+    let (status, listing) = app.get("/v1/batches?limit=1").await;
+    assert_eq!(status, 200);
+    assert_eq!(listing["items"].as_array().unwrap().len(), 1);
+    app.finish().await;
+}
+
+#[tokio::test]
+async fn openapi_lists_every_route_and_every_listed_route_is_served() {
+    let app = App::standard().await;
+    let (status, doc) = app.get("/openapi.json").await;
+    assert_eq!(status, 200);
+    let documented: BTreeSet<String> = doc["paths"].as_object().unwrap().keys().cloned().collect();
+
+    // The routes the router serves, read from its source (independent of the document).
+    let source = include_str!("../../services/coordinator/src/rest/mod.rs");
+    let served: BTreeSet<String> = source
+        .match_indices(".route(")
+        .filter_map(|(at, _)| {
+            let rest = source[at + ".route(".len()..].trim_start().strip_prefix('"')?;
+            Some(rest[..rest.find('"')?].to_owned())
+        })
+        .collect();
+    assert!(served.len() >= 15, "{served:?}");
+    assert_eq!(served, documented, "every served route is documented and vice versa");
+
+    // Every documented operation is routed (answers anything but the unknown-route 404).
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for method in item.as_object().unwrap().keys() {
+            let url = app.url(&path.replace("{id}", &uuid::Uuid::new_v4().to_string()));
+            let request = match method.as_str() {
+                "get" => app.http.get(url),
+                "post" => app.http.post(url),
+                other => panic!("unexpected method {other}"),
+            };
+            let response = request.send().await.unwrap();
+            let body: Value = response.json().await.unwrap_or(Value::Null);
+            let message = body["error"]["message"].as_str().unwrap_or("");
+            assert!(!message.starts_with("no route"), "{method} {path} is not routed");
+        }
+    }
+    app.finish().await;
+}
