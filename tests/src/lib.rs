@@ -1,1 +1,221 @@
-//! End-to-end suites live in `tests/tests/*.rs`; this library holds their shared helpers.
+//! End-to-end suites live in `tests/tests/*.rs`; this library holds their shared helpers:
+//! the `dexgrasp` binary's location, coordinator and worker processes, and polling with
+//! deadlines.
+//!
+//! **Which binary.** `env!("CARGO_BIN_EXE_dexgrasp")` only exists inside the CLI's own package,
+//! so the suites look for the binary next to their own executable (`<target>/<profile>/dexgrasp`,
+//! the test binary being `<target>/<profile>/deps/…`), or take `DEXGRASP_BIN`. `scripts/test`
+//! builds it first (`cargo build -p dexgrasp-cli --bin dexgrasp`); a missing binary fails the
+//! suite with that hint.
+
+use std::io::{BufRead as _, BufReader};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// The worker token every suite uses.
+pub const TOKEN: &str = "e2e-worker-token";
+
+/// The `dexgrasp` binary to run.
+pub fn dexgrasp_binary() -> PathBuf {
+    if let Some(path) = std::env::var_os("DEXGRASP_BIN") {
+        return PathBuf::from(path);
+    }
+    let exe = std::env::current_exe().expect("the test binary knows its path");
+    let profile_dir = exe
+        .parent()
+        .and_then(|deps| deps.parent())
+        .expect("test binary lives in <target>/<profile>/deps");
+    let binary = profile_dir.join(format!("dexgrasp{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        binary.exists(),
+        "{} does not exist (hint: run `cargo build -p dexgrasp-cli --bin dexgrasp` with the same target dir first, or set DEXGRASP_BIN)",
+        binary.display()
+    );
+    binary
+}
+
+/// Polls `check` every 50 ms until it returns `Some`, or panics with `what` after `timeout`.
+pub async fn eventually<T, F, Fut>(what: &str, timeout: Duration, mut check: F) -> T
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = Option<T>>,
+{
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some(value) = check().await {
+            return value;
+        }
+        assert!(Instant::now() < deadline, "timed out after {timeout:?} waiting for {what}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Sends a signal by name (`TERM`, `KILL`, …) to a process.
+pub fn signal(pid: u32, name: &str) {
+    let status = Command::new("kill")
+        .arg(format!("-{name}"))
+        .arg(pid.to_string())
+        .status()
+        .expect("`kill` runs");
+    assert!(status.success(), "kill -{name} {pid} failed");
+}
+
+/// Waits for a child to exit, polling, for at most `timeout`.
+pub fn wait_exit(child: &mut Child, timeout: Duration) -> Option<ExitStatus> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            return Some(status);
+        }
+        if Instant::now() >= deadline {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Options of a coordinator process.
+#[derive(Debug, Clone)]
+pub struct CoordinatorOptions {
+    /// Lease duration, seconds.
+    pub lease_seconds: f64,
+    /// Rescue interval, seconds.
+    pub rescue_seconds: f64,
+    /// First retry delay, seconds.
+    pub retry_base_seconds: f64,
+    /// gRPC port; 0 picks one.
+    pub grpc_port: u16,
+    /// REST port; 0 picks one.
+    pub rest_port: u16,
+}
+
+impl Default for CoordinatorOptions {
+    fn default() -> Self {
+        Self {
+            lease_seconds: 3.0,
+            rescue_seconds: 0.2,
+            retry_base_seconds: 0.1,
+            grpc_port: 0,
+            rest_port: 0,
+        }
+    }
+}
+
+/// A `dexgrasp coordinator` process.
+#[derive(Debug)]
+pub struct CoordinatorProcess {
+    /// The process.
+    pub child: Child,
+    /// Its gRPC address.
+    pub grpc: SocketAddr,
+    /// Its REST address.
+    pub rest: SocketAddr,
+}
+
+impl CoordinatorProcess {
+    /// Starts a coordinator on `database_url` and waits (≤ 30 s) until both ports are bound.
+    pub fn spawn(database_url: &str, options: &CoordinatorOptions) -> Self {
+        let mut child = Command::new(dexgrasp_binary())
+            .arg("coordinator")
+            .args(["--database-url", database_url])
+            .args(["--listen", &format!("127.0.0.1:{}", options.rest_port)])
+            .args(["--grpc-listen", &format!("127.0.0.1:{}", options.grpc_port)])
+            .args(["--worker-token", TOKEN])
+            .args(["--lease-seconds", &options.lease_seconds.to_string()])
+            .args(["--rescue-interval-seconds", &options.rescue_seconds.to_string()])
+            .args(["--retry-base-seconds", &options.retry_base_seconds.to_string()])
+            .args(["--drain-timeout-seconds", "5"])
+            .env(
+                "DEXGRASP_LOG",
+                std::env::var("DEXGRASP_E2E_LOG").unwrap_or_else(|_| "warn".into()),
+            )
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("the coordinator starts");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            let _ = BufReader::new(stdout).read_line(&mut line);
+            let _ = tx.send(line);
+        });
+        let line = rx
+            .recv_timeout(Duration::from_secs(30))
+            .expect("the coordinator prints its addresses within 30 s");
+        let addrs: serde_json::Value = serde_json::from_str(&line)
+            .unwrap_or_else(|e| panic!("bad address line {line:?}: {e}"));
+        let addr =
+            |key: &str| addrs[key].as_str().and_then(|s| s.parse().ok()).expect("an address");
+        Self { grpc: addr("grpc"), rest: addr("rest"), child }
+    }
+
+    /// The URL workers connect to.
+    pub fn grpc_url(&self) -> String {
+        format!("http://{}", self.grpc)
+    }
+
+    /// SIGKILL and reap.
+    pub fn kill(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for CoordinatorProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A `dexgrasp worker` process.
+#[derive(Debug)]
+pub struct WorkerProcess {
+    /// The process.
+    pub child: Child,
+    /// Its worker id.
+    pub id: String,
+}
+
+impl WorkerProcess {
+    /// Starts a worker of `coordinator_url` with the given id, concurrency, token and grace.
+    pub fn spawn(
+        coordinator_url: &str,
+        id: &str,
+        concurrency: usize,
+        token: &str,
+        grace_seconds: f64,
+    ) -> Self {
+        let child = Command::new(dexgrasp_binary())
+            .arg("worker")
+            .args(["--coordinator", coordinator_url])
+            .args(["--token", token])
+            .args(["--worker-id", id])
+            .args(["--concurrency", &concurrency.to_string()])
+            .args(["--grace-seconds", &grace_seconds.to_string()])
+            .env(
+                "DEXGRASP_LOG",
+                std::env::var("DEXGRASP_E2E_LOG").unwrap_or_else(|_| "warn".into()),
+            )
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the worker starts");
+        Self { child, id: id.to_owned() }
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+}
+
+impl Drop for WorkerProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
