@@ -21,6 +21,7 @@ use dexgrasp_format::{GraspRecord, Validation};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use rayon::prelude::*;
 
+mod adapters;
 mod caption;
 mod config;
 mod error;
@@ -37,6 +38,7 @@ mod self_collision;
 pub mod sim;
 mod validator;
 
+pub use adapters::{validate_grasp, validate_records};
 pub use caption::{caption, english_list};
 pub use config::{PregraspConfig, Q1Config, SimConfig, ValidateConfig};
 pub use error::ValidateError;

@@ -51,7 +51,6 @@ fn pair_depth(hand: &HandSpec, link_in_object: &[Isometry3<f64>], a: usize, b: u
 }
 
 /// Non-adjacent link pairs `(a, b)`, `a < b`, whose exact shapes overlap at these poses.
-#[allow(dead_code)] // used by the hand-model adapter (adapters.rs)
 pub(crate) fn overlapping_pairs(
     hand: &HandSpec,
     link_in_object: &[Isometry3<f64>],
