@@ -129,7 +129,8 @@ mod tests {
 
     #[test]
     fn minimal_external_record_parses_with_defaults() {
-        let line = r#"{"wrist":{"translation":[0,0,0.1],"quat_wxyz":[1,0,0,0]},"joints":{"rh_FFJ3":0.5}}"#;
+        let line =
+            r#"{"wrist":{"translation":[0,0,0.1],"quat_wxyz":[1,0,0,0]},"joints":{"rh_FFJ3":0.5}}"#;
         let record: GraspRecord = serde_json::from_str(line).unwrap();
         assert_eq!(record.schema, SCHEMA_VERSION);
         assert_eq!(record.hand, "shadow_right");
@@ -156,6 +157,9 @@ mod tests {
         };
         let json = serde_json::to_value(&record).unwrap();
         let keys: Vec<&str> = json.as_object().unwrap().keys().map(String::as_str).collect();
-        assert_eq!(keys, ["hand", "index", "joints", "object", "part", "schema", "seed", "style", "wrist"]);
+        assert_eq!(
+            keys,
+            ["hand", "index", "joints", "object", "part", "schema", "seed", "style", "wrist"]
+        );
     }
 }

@@ -1,10 +1,153 @@
-//! `dexgrasp validate` (placeholder until its issue lands; it refuses to run rather than pretend).
+//! `dexgrasp validate`: check candidate grasps physically and write each record back with its
+//! `validation` object (metrics, caption, pregrasp, squeeze), then print the report table.
+//!
+//! Records may come from elsewhere with only `wrist` and `joints`: their part is then taken from
+//! `--part`, and their object category from the object. The output is written to a temporary
+//! file beside `--out` and renamed into place, so a reader never sees half a file.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context as _};
+use dexgrasp_format::GraspRecord;
+use dexgrasp_hand::HandModel;
+use dexgrasp_mesh::{load_object, prepare, LoadOptions, PrepareConfig, PreparedObject};
+use dexgrasp_validate::{validate_records, Report, ValidateConfig};
 
 /// Arguments of `dexgrasp validate`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The object the grasps were made for: a mesh or an object manifest (JSON/TOML).
+    pub object: PathBuf,
+    /// Candidate grasps, JSON Lines (the synth schema, or records with only `wrist` + `joints`).
+    #[arg(long)]
+    pub grasps: PathBuf,
+    /// Output file: every record with its `validation` object added.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the report (per part and style) as JSON to this file.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Target part for records that do not name one.
+    #[arg(long)]
+    pub part: Option<String>,
+    /// Object category used in captions (default: the manifest's, else the file stem).
+    #[arg(long = "name")]
+    pub name: Option<String>,
+}
 
 /// Runs the subcommand.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`dexgrasp validate` is not available in this build yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let opts = LoadOptions { category: args.name.clone(), ..LoadOptions::default() };
+    let object = prepare(load_object(&args.object, &opts)?, &PrepareConfig::default())
+        .with_context(|| format!("preparing {}", args.object.display()))?;
+    let hand = HandModel::builtin("shadow_right")?;
+    let mut records = read_records(&args.grasps)?;
+    for (line, record) in records.iter_mut().enumerate() {
+        if record.part.is_empty() {
+            match &args.part {
+                Some(part) => record.part = part.clone(),
+                None => bail!(
+                    "record on line {} of {} names no part (hint: pass --part NAME)",
+                    line + 1,
+                    args.grasps.display()
+                ),
+            }
+        }
+        if record.object.is_empty() {
+            record.object = object.category.clone();
+        }
+    }
+    let report =
+        validate_and_write(&object, &hand, &mut records, &args.out, args.report.as_deref())?;
+    print_report(&report, &args.out);
+    Ok(())
+}
+
+/// Validates `records` in place, writes them to `out` (atomically) and the report to
+/// `report_path` if given. Shared with `dexgrasp synth --validate`.
+pub fn validate_and_write(
+    object: &PreparedObject,
+    hand: &HandModel,
+    records: &mut [GraspRecord],
+    out: &Path,
+    report_path: Option<&Path>,
+) -> anyhow::Result<Report> {
+    let began = Instant::now();
+    let report = validate_records(object, hand, records, &ValidateConfig::default())?;
+    let seconds = began.elapsed().as_secs_f64();
+    tracing::info!(
+        records = records.len(),
+        seconds,
+        per_second = records.len() as f64 / seconds.max(1e-9),
+        "validated"
+    );
+    write_records(out, records)?;
+    if let Some(path) = report_path {
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, text)
+            .with_context(|| format!("cannot write the report to {}", path.display()))?;
+    }
+    Ok(report)
+}
+
+/// Prints the report table and where the grasps went.
+pub fn print_report(report: &Report, out: &Path) {
+    println!("{report}");
+    println!(
+        "validated grasps written to {} (keep records whose validation.valid is true)",
+        out.display()
+    );
+}
+
+fn read_records(path: &Path) -> anyhow::Result<Vec<GraspRecord>> {
+    let file = File::open(path)
+        .with_context(|| format!("cannot read grasps {} (hint: check the path)", path.display()))?;
+    let mut records = Vec::new();
+    for (number, line) in BufReader::new(file).lines().enumerate() {
+        let line = line.with_context(|| format!("reading {}", path.display()))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let record: GraspRecord = serde_json::from_str(&line).with_context(|| {
+            format!(
+                "line {} of {} is not a grasp record (hint: one JSON object per line with at \
+                 least `wrist` and `joints`)",
+                number + 1,
+                path.display()
+            )
+        })?;
+        records.push(record);
+    }
+    Ok(records)
+}
+
+/// Writes records as JSON Lines to a temporary file beside `out`, then renames it into place.
+pub fn write_records(out: &Path, records: &[GraspRecord]) -> anyhow::Result<()> {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = out.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    let write = || -> anyhow::Result<()> {
+        let file = File::create(&tmp).with_context(|| {
+            format!(
+                "cannot write output {} (hint: check that its directory exists and is writable)",
+                out.display()
+            )
+        })?;
+        let mut writer = BufWriter::new(file);
+        for record in records {
+            serde_json::to_writer(&mut writer, record)?;
+            writer.write_all(b"\n")?;
+        }
+        writer.flush()?;
+        writer.get_ref().sync_all()?;
+        Ok(())
+    };
+    if let Err(err) = write() {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(err);
+    }
+    std::fs::rename(&tmp, out)
+        .with_context(|| format!("cannot move the output into place at {}", out.display()))
 }
