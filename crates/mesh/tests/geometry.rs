@@ -124,8 +124,10 @@ fn sdf_of_a_sphere() {
     let obj = prepare(loaded(sphere("ball", Point3::origin(), r, 64, 128)), &test_cfg()).unwrap();
     assert_eq!(obj.transform.scale, 1.0);
     let c = obj.transform.apply(&Point3::origin());
-    // Faceting: the chord sagitta r (1 − cos(π/128)) ≈ 30 µm bounds the mesh-vs-sphere gap.
-    check_sdf(&obj, &|p| sdf_sphere(p, &c, r), 5e-5, "sphere");
+    // Faceting: the chord sagitta r (1 − cos(π/128)) ≈ 30 µm along each of the two tessellation
+    // directions; a triangle's interior deviates by up to about their sum (~60 µm), so the
+    // mesh-vs-sphere gap, not the SDF code, sets this 0.1 mm tolerance.
+    check_sdf(&obj, &|p| sdf_sphere(p, &c, r), 1e-4, "sphere");
 }
 
 #[test]
