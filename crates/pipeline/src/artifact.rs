@@ -48,6 +48,13 @@ impl ArtifactSet {
         self.by_digest.insert(digest.into(), data);
     }
 
+    /// Every digest held, sorted.
+    pub fn digests(&self) -> Vec<String> {
+        let mut digests: Vec<String> = self.by_digest.keys().cloned().collect();
+        digests.sort_unstable();
+        digests
+    }
+
     /// Whether the set holds `digest`.
     pub fn contains(&self, digest: &str) -> bool {
         self.by_digest.contains_key(digest)

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use dexgrasp_format::GraspRecord;
 
-use crate::{echo, parse, JobError, JobKind};
+use crate::{echo, parse, prepare, synthesize, validate, JobError, JobKind};
 
 /// A job to enqueue after another completed (DAG expansion).
 #[derive(Debug, Clone, PartialEq)]
@@ -97,5 +97,26 @@ pub fn expand(
 ) -> Result<Effects, JobError> {
     match kind {
         JobKind::Echo => echo::expand(&parse(kind, payload)?, parse(kind, result)?),
+        JobKind::PrepareObject => {
+            prepare::expand(&parse(kind, payload)?, parse_output(kind, result)?)
+        }
+        JobKind::SynthesizePart => {
+            synthesize::expand(&parse(kind, payload)?, parse_output(kind, result)?)
+        }
+        JobKind::ValidatePart => {
+            validate::expand(&parse(kind, payload)?, parse_output(kind, result)?)
+        }
     }
+}
+
+/// Parses a job's output; a mismatch is permanent (the worker runs another pipeline version).
+fn parse_output<T: serde::de::DeserializeOwned>(
+    kind: JobKind,
+    value: &serde_json::Value,
+) -> Result<T, JobError> {
+    T::deserialize(value).map_err(|e| {
+        JobError::permanent(format!(
+            "malformed `{kind}` output: {e} (hint: the worker must run the coordinator's pipeline version)"
+        ))
+    })
 }

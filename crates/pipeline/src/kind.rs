@@ -11,16 +11,27 @@ pub enum JobKind {
     /// The engine's own deterministic test job ([`crate::echo`]): hashes, emits synthetic grasp
     /// records and follow-ups as its payload says. Used by the engine's tests and benchmarks.
     Echo,
+    /// Loads and prepares an object ([`crate::prepare`]); expands into synthesis shards.
+    PrepareObject,
+    /// Synthesizes one shard of candidates for one part and style ([`crate::synthesize`]);
+    /// expands into the shard's validation.
+    SynthesizePart,
+    /// Validates one shard's candidates ([`crate::validate`]); stores the valid grasps.
+    ValidatePart,
 }
 
 impl JobKind {
     /// Every kind.
-    pub const ALL: [JobKind; 1] = [Self::Echo];
+    pub const ALL: [JobKind; 4] =
+        [Self::Echo, Self::PrepareObject, Self::SynthesizePart, Self::ValidatePart];
 
     /// The wire name.
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Echo => "echo",
+            Self::PrepareObject => "prepare_object",
+            Self::SynthesizePart => "synthesize_part",
+            Self::ValidatePart => "validate_part",
         }
     }
 }

@@ -1,5 +1,10 @@
 //! The engine's job functions, their payloads and the DAG they form.
 //!
+//! Per object: [`prepare`] (`prepare_object`: load, normalise, repair, decompose, sample, SDF,
+//! part boxes and categories) → one [`synthesize`] job (`synthesize_part`) per part × style ×
+//! shard of initial-pose indices → one [`validate`] job (`validate_part`) per shard, whose valid
+//! grasps become grasp rows. [`echo`] is the engine's own deterministic test kind.
+//!
 //! A job is a kind ([`JobKind`]), a JSON payload (the kind's input type) and the artifacts the
 //! payload names. [`run_job`] is the one entry point workers and local runs share: it is pure —
 //! the same payload and artifact bytes give byte-identical output, whatever the thread count.
@@ -12,13 +17,20 @@
 //! bytes.
 
 mod artifact;
+mod cache;
+mod config;
 pub mod echo;
 mod error;
 mod expand;
 mod kind;
 pub mod local;
+pub mod prepare;
+pub mod synthesize;
+pub mod validate;
 
-pub use artifact::{Artifact, ArtifactSet};
+pub use artifact::{digest_hex, Artifact, ArtifactSet};
+pub use cache::{PreparedCache, DEFAULT_PREPARED_CAPACITY};
+pub use config::{PipelineConfig, DEFAULT_HAND};
 pub use error::JobError;
 pub use expand::{expand, Effects, FollowUp, ObjectFindings, PartFindings, ShardYield};
 pub use kind::JobKind;
@@ -39,19 +51,59 @@ pub fn required_artifacts(
     payload: &serde_json::Value,
 ) -> Result<Vec<String>, JobError> {
     match kind {
-        JobKind::Echo => Ok(echo::required_artifacts(&parse::<echo::EchoInput>(kind, payload)?)),
+        JobKind::Echo => Ok(echo::required_artifacts(&parse(kind, payload)?)),
+        JobKind::PrepareObject => Ok(prepare::required_artifacts(&parse(kind, payload)?)),
+        JobKind::SynthesizePart => Ok(synthesize::required_artifacts(&parse(kind, payload)?)),
+        JobKind::ValidatePart => Ok(validate::required_artifacts(&parse(kind, payload)?)),
     }
 }
 
 /// Runs one job: `payload` is the kind's input type as JSON, `artifacts` holds at least the
-/// digests [`required_artifacts`] names.
+/// digests [`required_artifacts`] names. Decodes prepared objects afresh; a process that runs
+/// many jobs keeps a [`Runner`] instead.
 pub fn run_job(
     kind: JobKind,
     payload: &serde_json::Value,
     artifacts: &ArtifactSet,
 ) -> Result<JobOutput, JobError> {
-    match kind {
-        JobKind::Echo => echo::run(&parse(kind, payload)?, artifacts),
+    Runner::new(PreparedCache::new(0)).run(kind, payload, artifacts)
+}
+
+/// Runs jobs with a cache of decoded prepared objects shared between them (and between threads).
+/// The output is the same as [`run_job`]'s: the cache only saves decoding.
+#[derive(Debug, Default)]
+pub struct Runner {
+    prepared: PreparedCache,
+}
+
+impl Runner {
+    /// A runner with the given cache.
+    pub fn new(prepared: PreparedCache) -> Self {
+        Self { prepared }
+    }
+
+    /// Runs one job (see [`run_job`]).
+    pub fn run(
+        &self,
+        kind: JobKind,
+        payload: &serde_json::Value,
+        artifacts: &ArtifactSet,
+    ) -> Result<JobOutput, JobError> {
+        match kind {
+            JobKind::Echo => echo::run(&parse(kind, payload)?, artifacts),
+            JobKind::PrepareObject => prepare::run(&parse(kind, payload)?, artifacts),
+            JobKind::SynthesizePart => {
+                synthesize::run(&parse(kind, payload)?, artifacts, &self.prepared)
+            }
+            JobKind::ValidatePart => {
+                validate::run(&parse(kind, payload)?, artifacts, &self.prepared)
+            }
+        }
+    }
+
+    /// The prepared-object cache.
+    pub fn prepared_cache(&self) -> &PreparedCache {
+        &self.prepared
     }
 }
 

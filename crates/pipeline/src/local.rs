@@ -6,13 +6,17 @@ use std::sync::Arc;
 
 use dexgrasp_format::GraspRecord;
 
-use crate::{expand, run_job, ArtifactSet, FollowUp, JobError};
+use crate::{expand, ArtifactSet, FollowUp, JobError, ObjectFindings, Runner, ShardYield};
 
 /// What a local run produced.
 #[derive(Debug, Clone, Default)]
 pub struct LocalRun {
     /// Every grasp row the jobs produced, in job order.
     pub grasps: Vec<GraspRecord>,
+    /// Every validation yield, in job order.
+    pub yields: Vec<ShardYield>,
+    /// Every prepare job's findings, in job order.
+    pub objects: Vec<ObjectFindings>,
     /// Dedupe keys of the jobs that completed, in the order they ran.
     pub completed: Vec<String>,
     /// Jobs that failed (a local run does not retry), with their error.
@@ -21,8 +25,14 @@ pub struct LocalRun {
     pub artifacts: ArtifactSet,
 }
 
-/// Runs `initial` and all their follow-ups, breadth first, each dedupe key once.
+/// Runs `initial` and all their follow-ups, breadth first, each dedupe key once, with one
+/// [`Runner`] (so each prepared object is decoded once).
 pub fn run_to_completion(initial: Vec<FollowUp>, inputs: ArtifactSet) -> LocalRun {
+    run_with(&Runner::default(), initial, inputs)
+}
+
+/// [`run_to_completion`] with the given runner.
+pub fn run_with(runner: &Runner, initial: Vec<FollowUp>, inputs: ArtifactSet) -> LocalRun {
     let mut run = LocalRun { artifacts: inputs, ..LocalRun::default() };
     let mut seen = BTreeSet::new();
     let mut queue: VecDeque<FollowUp> = VecDeque::new();
@@ -32,7 +42,7 @@ pub fn run_to_completion(initial: Vec<FollowUp>, inputs: ArtifactSet) -> LocalRu
         }
     }
     while let Some(job) = queue.pop_front() {
-        let outcome = run_job(job.kind, &job.payload, &run.artifacts).and_then(|output| {
+        let outcome = runner.run(job.kind, &job.payload, &run.artifacts).and_then(|output| {
             let effects = expand(job.kind, &job.payload, &output.result)?;
             Ok((output, effects))
         });
@@ -42,6 +52,8 @@ pub fn run_to_completion(initial: Vec<FollowUp>, inputs: ArtifactSet) -> LocalRu
                     run.artifacts.insert(artifact.digest, Arc::new(artifact.data));
                 }
                 run.grasps.extend(effects.grasps);
+                run.yields.extend(effects.yields);
+                run.objects.extend(effects.object);
                 for follow_up in effects.follow_ups {
                     if seen.insert(follow_up.dedupe_key.clone()) {
                         queue.push_back(follow_up);

@@ -1,0 +1,353 @@
+//! The `prepare_object` job: the user's mesh (and optional SAMesh face labels and part names)
+//! in, the prepared object (`dexgrasp_mesh::PreparedObject::to_bytes`) and its findings out.
+//! Expansion creates one `synthesize_part` job per part × style × shard of initial-pose indices.
+//!
+//! The mesh loader reads files, so the job writes the artifacts into a private temporary folder,
+//! the mesh under its original extension (the loader checks the extension against the content,
+//! as the upload did). Paths of that folder never reach the output; error messages name the
+//! uploaded file instead.
+
+use std::path::Path;
+
+use dexgrasp_format::ObjectTransform;
+use dexgrasp_mesh::{LoadOptions, MeshError, Obb, PreparedObject};
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use uuid::Uuid;
+
+use crate::synthesize::SynthesizeInput;
+use crate::{
+    Artifact, ArtifactSet, Effects, FollowUp, JobError, JobKind, JobOutput, ObjectFindings,
+    PartFindings, PipelineConfig,
+};
+
+/// Media type of the prepared-object artifact.
+pub const PREPARED_MEDIA_TYPE: &str = "application/vnd.dexgrasp.prepared-object";
+
+/// How an object's synthesis is split into jobs, and with which settings: the pipeline's part
+/// of the batch options (`dexgrasp_store::BatchOptions` serialises into it; its scheduling
+/// fields are ignored here).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ObjectOptions {
+    /// Grasp styles (`wrap`, `pinch`).
+    pub styles: Vec<String>,
+    /// Initial poses per part and style.
+    pub inits_per_part: u32,
+    /// Initial poses per synthesis job.
+    pub shard_size: u32,
+    /// Seed of every synthesis run of the object.
+    pub seed: u64,
+    /// The pipeline configuration as given ([`PipelineConfig`] as JSON, `null` for defaults).
+    pub config: serde_json::Value,
+}
+
+impl Default for ObjectOptions {
+    fn default() -> Self {
+        Self {
+            styles: vec!["wrap".into(), "pinch".into()],
+            inits_per_part: 5000,
+            shard_size: 250,
+            seed: 0,
+            config: serde_json::Value::Null,
+        }
+    }
+}
+
+impl ObjectOptions {
+    /// Checks that the options describe at least one synthesis job of a known style.
+    pub fn check(&self) -> Result<(), JobError> {
+        if self.styles.is_empty() {
+            return Err(JobError::permanent("`styles` must name at least one style"));
+        }
+        for style in &self.styles {
+            style.parse::<dexgrasp_hand::Style>().map_err(|_| {
+                JobError::permanent(format!("unknown style `{style}` (hint: use wrap or pinch)"))
+            })?;
+        }
+        if self.inits_per_part == 0 || self.shard_size == 0 {
+            return Err(JobError::permanent("`inits_per_part` and `shard_size` must be ≥ 1"));
+        }
+        Ok(())
+    }
+}
+
+/// Input of a `prepare_object` job (what the upload enqueues).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PrepareInput {
+    /// The object.
+    pub object_id: Uuid,
+    /// Its name within the batch.
+    pub name: String,
+    /// Category used in captions (empty: the loader's default, the mesh file's stem).
+    #[serde(default)]
+    pub category: String,
+    /// Digest of the uploaded mesh.
+    pub mesh: String,
+    /// The mesh's file name as uploaded (its extension tells the loader the format).
+    pub mesh_file: String,
+    /// Digest of the SAMesh per-face labels (JSON), if any.
+    #[serde(default)]
+    pub face_labels: Option<String>,
+    /// Digest of the label → part name map (JSON), if any.
+    #[serde(default)]
+    pub part_names: Option<String>,
+    /// Real size as a bounding-box diagonal, m.
+    #[serde(default)]
+    pub real_size: Option<f64>,
+    /// Sharding, seed and configuration (defaults when absent).
+    #[serde(default)]
+    pub options: ObjectOptions,
+}
+
+/// A part as preparation found it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PreparedPart {
+    /// Name.
+    pub name: String,
+    /// Shape class (`lid-like`, `disk-like`, `l-shaped`, `shaft-like`).
+    pub category: String,
+    /// Minimum-volume oriented box, normalised frame, m.
+    pub obb: Obb,
+    /// Unit principal direction of the category, normalised frame.
+    pub principal_direction: [f64; 3],
+    /// Faces of the collision surface on this part.
+    pub face_count: usize,
+    /// Their area, m².
+    pub area: f64,
+}
+
+/// Output of a `prepare_object` job.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PrepareOutput {
+    /// Digest of the prepared-object artifact.
+    pub prepared: String,
+    /// Object category used in captions.
+    pub category: String,
+    /// `p_norm = scale · p_raw + translation`.
+    pub transform: ObjectTransform,
+    /// Whether the input surface was watertight.
+    pub watertight: bool,
+    /// How the collision surface was obtained.
+    pub repair_path: String,
+    /// Every repair applied (`dexgrasp_mesh::Repair` as JSON).
+    pub repairs: Vec<serde_json::Value>,
+    /// Pieces of the convex decomposition.
+    pub convex_pieces: usize,
+    /// The parts, in the object's part order.
+    pub parts: Vec<PreparedPart>,
+    /// Hash of the resolved pipeline configuration.
+    pub config_hash: String,
+}
+
+/// The dedupe key of an object's prepare job.
+pub fn dedupe_key(object_id: Uuid) -> String {
+    format!("{}/{object_id}", JobKind::PrepareObject)
+}
+
+/// A prepare job as a [`FollowUp`] (the way to submit one).
+pub fn job(input: &PrepareInput) -> FollowUp {
+    FollowUp {
+        kind: JobKind::PrepareObject,
+        dedupe_key: dedupe_key(input.object_id),
+        // A struct of strings, numbers and a JSON value always serialises.
+        payload: serde_json::to_value(input).unwrap_or(serde_json::Value::Null),
+    }
+}
+
+pub(crate) fn required_artifacts(input: &PrepareInput) -> Vec<String> {
+    std::iter::once(input.mesh.clone())
+        .chain(input.face_labels.clone())
+        .chain(input.part_names.clone())
+        .collect()
+}
+
+pub(crate) fn run(input: &PrepareInput, artifacts: &ArtifactSet) -> Result<JobOutput, JobError> {
+    let config = PipelineConfig::from_json(&input.options.config)?;
+    input.options.check()?;
+    if input.face_labels.is_some() != input.part_names.is_some() {
+        return Err(JobError::permanent(
+            "`face_labels` and `part_names` go together (hint: give both or neither)",
+        ));
+    }
+    let object = load_and_prepare(input, artifacts, &config)?;
+    let data = object.to_bytes();
+    let artifact = Artifact::new(PREPARED_MEDIA_TYPE, data);
+    let output = PrepareOutput {
+        prepared: artifact.digest.clone(),
+        category: object.category.clone(),
+        transform: ObjectTransform {
+            scale: object.transform.scale,
+            translation: object.transform.translation.into(),
+        },
+        watertight: object.watertight,
+        repair_path: object.repair_path.clone(),
+        repairs: object
+            .repairs
+            .iter()
+            .map(|r| serde_json::to_value(r).unwrap_or(serde_json::Value::Null))
+            .collect(),
+        convex_pieces: object.convex_pieces.len(),
+        parts: object
+            .parts
+            .iter()
+            .map(|p| PreparedPart {
+                name: p.name.clone(),
+                category: p.category.as_str().to_owned(),
+                obb: p.obb.clone(),
+                principal_direction: p.principal_direction.into(),
+                face_count: p.face_count,
+                area: p.area,
+            })
+            .collect(),
+        config_hash: config.config_hash(),
+    };
+    let result = serde_json::to_value(&output)
+        .map_err(|e| JobError::permanent(format!("prepare output does not serialise: {e}")))?;
+    Ok(JobOutput { result, artifacts: vec![artifact] })
+}
+
+/// Writes the artifacts into a temporary folder and runs the loader and `prepare` on them.
+fn load_and_prepare(
+    input: &PrepareInput,
+    artifacts: &ArtifactSet,
+    config: &PipelineConfig,
+) -> Result<PreparedObject, JobError> {
+    let dir = tempfile::Builder::new()
+        .prefix("dexgrasp-prepare-")
+        .tempdir()
+        .map_err(|e| JobError::transient(format!("cannot create a temporary folder: {e}")))?;
+    let write = |name: &str, digest: &str| -> Result<std::path::PathBuf, JobError> {
+        let path = dir.path().join(name);
+        std::fs::write(&path, artifacts.get(digest)?).map_err(|e| {
+            JobError::transient(format!("cannot write a temporary file ({name}): {e}"))
+        })?;
+        Ok(path)
+    };
+    let mesh_path = write(&mesh_file_name(&input.mesh_file), &input.mesh)?;
+    let labels = input.face_labels.as_deref().map(|d| write("face_labels.json", d)).transpose()?;
+    let names = input.part_names.as_deref().map(|d| write("part_names.json", d)).transpose()?;
+    let options = LoadOptions {
+        labels,
+        part_names: names,
+        category: (!input.category.is_empty()).then(|| input.category.clone()),
+        real_size: input.real_size,
+        ..LoadOptions::default()
+    };
+    let describe = |stage: &str, e: MeshError| {
+        let dir_prefix = format!("{}/", dir.path().display());
+        let message = e
+            .to_string()
+            .replace(&format!("{dir_prefix}{}", mesh_file_name(&input.mesh_file)), &input.mesh_file)
+            .replace(&dir_prefix, "");
+        let text =
+            format!("cannot {stage} object `{}` ({}): {message}", input.name, input.mesh_file);
+        match e {
+            // Only our own temporary files can fail to read: that may pass next time.
+            MeshError::Io { .. } => JobError::transient(text),
+            _ => JobError::permanent(text),
+        }
+    };
+    let loaded =
+        dexgrasp_mesh::load_object(&mesh_path, &options).map_err(|e| describe("load", e))?;
+    dexgrasp_mesh::prepare(loaded, &config.prepare).map_err(|e| describe("prepare", e))
+}
+
+/// `mesh.<ext>` with the uploaded file's extension (letters and digits only), so the loader
+/// applies the same extension check the upload did.
+fn mesh_file_name(uploaded: &str) -> String {
+    let extension = Path::new(uploaded)
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .filter(|e| !e.is_empty() && e.chars().all(|c| c.is_ascii_alphanumeric()));
+    match extension {
+        Some(e) => format!("mesh.{e}"),
+        None => "mesh".to_owned(),
+    }
+}
+
+pub(crate) fn expand(input: &PrepareInput, output: PrepareOutput) -> Result<Effects, JobError> {
+    let config = PipelineConfig::from_json(&input.options.config)?;
+    let options = &input.options;
+    options.check()?;
+    let mut follow_ups = Vec::new();
+    for part in &output.parts {
+        for style in &options.styles {
+            let inits = u64::from(options.inits_per_part);
+            let shard = u64::from(options.shard_size);
+            let mut first = 0;
+            while first < inits {
+                let input = SynthesizeInput {
+                    object_id: input.object_id,
+                    prepared: output.prepared.clone(),
+                    part: part.name.clone(),
+                    style: style.clone(),
+                    first_index: first,
+                    count: shard.min(inits - first),
+                    seed: options.seed,
+                    config: config.clone(),
+                };
+                follow_ups.push(crate::synthesize::job(&input));
+                first += shard;
+            }
+        }
+    }
+    let summary = json!({
+        "prepared": output.prepared,
+        "category": output.category,
+        "parts": output.parts.iter().map(|p| &p.name).collect::<Vec<_>>(),
+        "convex_pieces": output.convex_pieces,
+        "watertight": output.watertight,
+        "repair_path": output.repair_path,
+        "config_hash": output.config_hash,
+        "synthesis_jobs": follow_ups.len(),
+    });
+    let object = ObjectFindings {
+        prepared: Some(output.prepared.clone()),
+        transform: Some(json!(output.transform)),
+        category: Some(output.category.clone()),
+        info: json!({
+            "convex_pieces": output.convex_pieces,
+            "watertight": output.watertight,
+            "repair_path": output.repair_path,
+            "repairs": output.repairs,
+            "config_hash": output.config_hash,
+            "config": config,
+        }),
+        parts: output
+            .parts
+            .iter()
+            .map(|p| PartFindings {
+                name: p.name.clone(),
+                category: p.category.clone(),
+                obb: Some(json!(p.obb)),
+                info: json!({
+                    "principal_direction": p.principal_direction,
+                    "face_count": p.face_count,
+                    "area": p.area,
+                }),
+            })
+            .collect(),
+    };
+    Ok(Effects {
+        summary,
+        grasps: Vec::new(),
+        yields: Vec::new(),
+        follow_ups,
+        object: Some(object),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_mesh_keeps_only_a_plain_extension() {
+        assert_eq!(mesh_file_name("mug.OBJ"), "mesh.OBJ");
+        assert_eq!(mesh_file_name("dir/cup.glb"), "mesh.glb");
+        assert_eq!(mesh_file_name("noext"), "mesh");
+        assert_eq!(mesh_file_name("weird.o/bj"), "mesh");
+        assert_eq!(mesh_file_name("a.b c"), "mesh");
+    }
+}

@@ -1,0 +1,200 @@
+//! A real object through the whole DAG in one process: the example mug, prepared, synthesized
+//! and validated with tiny settings. Checks the DAG's shape, that expansion is idempotent, that
+//! two runs (on one thread and on two) are byte-identical, that the yields add up, and that bad
+//! input fails with a clear, correctly classified error.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use dexgrasp_pipeline::prepare::{self, ObjectOptions, PrepareInput};
+use dexgrasp_pipeline::synthesize::SynthesizeInput;
+use dexgrasp_pipeline::{expand, local, run_job, ArtifactSet, FollowUp, JobKind};
+use serde_json::json;
+use uuid::Uuid;
+
+fn example(file: &str) -> Vec<u8> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/objects").join(file);
+    std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Settings small enough for a unit test on two cores (coarse grid, few samples, few
+/// optimiser iterations, short gravity pushes); the DAG is the production one.
+fn tiny_config() -> serde_json::Value {
+    json!({
+        "prepare": {"samples_per_part": 256, "sdf_spacing": 0.005, "sdf_exact_band": 0.01,
+                    "vhacd_resolution": 16},
+        "synth": {"optim": {"iterations": 20}},
+        "validate": {"sim": {"push_duration_s": 0.5}},
+    })
+}
+
+const STYLES: usize = 2;
+const MUG_ID: Uuid = Uuid::from_u128(0x006d_7567);
+const INITS: u32 = 4;
+const SHARD: u32 = 2;
+
+fn mug_job() -> (FollowUp, ArtifactSet) {
+    let mesh = example("mug/mug.obj");
+    let mut artifacts = ArtifactSet::new();
+    let digest = dexgrasp_pipeline::digest_hex(&mesh);
+    artifacts.insert(digest.clone(), Arc::new(mesh));
+    let input = PrepareInput {
+        object_id: MUG_ID,
+        name: "mug".into(),
+        category: "mug".into(),
+        mesh: digest,
+        mesh_file: "mug.obj".into(),
+        face_labels: None,
+        part_names: None,
+        real_size: None,
+        options: ObjectOptions {
+            styles: vec!["wrap".into(), "pinch".into()],
+            inits_per_part: INITS,
+            shard_size: SHARD,
+            seed: 7,
+            config: tiny_config(),
+        },
+    };
+    (prepare::job(&input), artifacts)
+}
+
+fn keys(jobs: &[FollowUp]) -> Vec<String> {
+    jobs.iter().map(|j| j.dedupe_key.clone()).collect()
+}
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
+}
+
+#[test]
+fn the_mug_runs_through_the_whole_dag_deterministically() {
+    let (job, inputs) = mug_job();
+
+    // Expansion of the prepare job: one synthesis shard per part × style × shard, twice the same.
+    let output = run_job(job.kind, &job.payload, &inputs).expect("the mug prepares");
+    assert_eq!(output.artifacts.len(), 1);
+    let first = expand(job.kind, &job.payload, &output.result).unwrap();
+    let again = expand(job.kind, &job.payload, &output.result).unwrap();
+    assert_eq!(first, again, "expansion is pure");
+    let object = first.object.as_ref().expect("prepare reports its findings");
+    let parts: Vec<&str> = object.parts.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(parts, ["body", "handle"]);
+    assert!(object.parts.iter().all(|p| p.obb.is_some() && !p.category.is_empty()));
+    assert!(object.info["convex_pieces"].as_u64().unwrap() >= 1);
+    assert_eq!(object.transform.as_ref().unwrap()["scale"], output.result["transform"]["scale"]);
+    let shards = (INITS / SHARD) as usize;
+    assert_eq!(first.follow_ups.len(), parts.len() * STYLES * shards);
+    let id = MUG_ID;
+    assert!(keys(&first.follow_ups).contains(&format!("synthesize_part/{id}/handle/pinch/2")));
+    for follow_up in &first.follow_ups {
+        assert_eq!(follow_up.kind, JobKind::SynthesizePart);
+        let input: SynthesizeInput = serde_json::from_value(follow_up.payload.clone()).unwrap();
+        assert_eq!(input.count, u64::from(SHARD));
+        assert_eq!(input.prepared, output.artifacts[0].digest);
+        assert_eq!(input.config.synth.optim.iterations, 20, "the batch config reaches the jobs");
+    }
+
+    // The whole DAG, on one thread and on two: the same jobs, artifacts and grasps.
+    let one = in_pool(1, || local::run_to_completion(vec![job.clone()], inputs.clone()));
+    let two = in_pool(2, || local::run_to_completion(vec![job.clone()], inputs.clone()));
+    assert!(one.failed.is_empty(), "{:?}", one.failed);
+    let n = parts.len() * STYLES * shards;
+    assert_eq!(one.completed.len(), 1 + 2 * n, "{:?}", one.completed);
+    assert_eq!(one.completed[0], job.dedupe_key);
+    assert!(one.completed[1..=n].iter().all(|k| k.starts_with("synthesize_part/")));
+    assert!(one.completed[n + 1..].iter().all(|k| k.starts_with("validate_part/")));
+    assert_eq!(one.completed, two.completed);
+    assert_eq!(one.artifacts.digests(), two.artifacts.digests(), "byte-identical artifacts");
+    assert_eq!(one.artifacts.digests().len(), 1 + 1 + n, "mesh, prepared object, candidates");
+    let json = |run: &local::LocalRun| serde_json::to_string(&run.grasps).unwrap();
+    assert_eq!(json(&one), json(&two), "byte-identical grasps");
+    assert_eq!(one.yields, two.yields);
+    assert_eq!(one.objects, two.objects);
+
+    // Yields add up, whatever the valid fraction.
+    assert_eq!(one.yields.len(), n);
+    let candidates: u64 = one.yields.iter().map(|y| y.candidates).sum();
+    let valid: u64 = one.yields.iter().map(|y| y.valid).sum();
+    assert_eq!(candidates, u64::from(INITS) * (parts.len() * STYLES) as u64);
+    assert_eq!(valid, one.grasps.len() as u64);
+    for y in &one.yields {
+        let rejected = y.candidates - y.valid;
+        let reasons: u64 = y.rejections.values().sum();
+        assert!(reasons >= rejected, "{y:?}");
+        assert!(y.rejections.values().all(|&c| c <= rejected), "{y:?}");
+    }
+    for grasp in &one.grasps {
+        let v = grasp.validation.as_ref().expect("stored grasps are validated");
+        assert!(v.valid && v.reasons.is_empty());
+        assert!(v.caption.contains("mug"), "{}", v.caption);
+        assert_eq!(v.pregrasp.len(), grasp.joints.len());
+        assert_eq!((grasp.object.as_str(), grasp.seed), ("mug", 7));
+        assert!(!grasp.config_hash.is_empty());
+    }
+
+    // A synthesis job naming a part the object lacks fails permanently, naming the real parts.
+    let mut bad: SynthesizeInput =
+        serde_json::from_value(first.follow_ups[0].payload.clone()).unwrap();
+    bad.part = "spout".into();
+    let err =
+        run_job(JobKind::SynthesizePart, &serde_json::to_value(&bad).unwrap(), &one.artifacts)
+            .unwrap_err();
+    assert!(!err.retryable);
+    assert!(err.message.contains("spout") && err.message.contains("handle"), "{err}");
+    // A corrupt prepared object is permanent too; a missing one is worth retrying.
+    let mut corrupt = ArtifactSet::new();
+    corrupt.insert(bad.prepared.clone(), Arc::new(b"not postcard".to_vec()));
+    let payload = first.follow_ups[0].payload.clone();
+    let err = run_job(JobKind::SynthesizePart, &payload, &corrupt).unwrap_err();
+    assert!(!err.retryable, "{err}");
+    let err = run_job(JobKind::SynthesizePart, &payload, &ArtifactSet::new()).unwrap_err();
+    assert!(err.retryable, "{err}");
+}
+
+#[test]
+fn garbage_mesh_bytes_are_a_permanent_error_naming_the_uploaded_file() {
+    let (job, _) = mug_job();
+    let garbage = b"v 0 0 0\nf 1 2 9\nthis is not a mesh\n".to_vec();
+    let digest = dexgrasp_pipeline::digest_hex(&garbage);
+    let mut artifacts = ArtifactSet::new();
+    artifacts.insert(digest.clone(), Arc::new(garbage));
+    let mut payload = job.payload.clone();
+    payload["mesh"] = json!(digest);
+    payload["mesh_file"] = json!("junk.obj");
+    payload["name"] = json!("junk");
+    let err = run_job(JobKind::PrepareObject, &payload, &artifacts).unwrap_err();
+    assert!(!err.retryable, "{err}");
+    assert!(err.message.contains("junk.obj") && err.message.contains("object `junk`"), "{err}");
+    assert!(!err.message.contains("dexgrasp-prepare-"), "no temporary paths: {err}");
+    let run = local::run_to_completion(vec![FollowUp { payload, ..job }], artifacts);
+    assert_eq!(run.failed.len(), 1);
+    assert!(run.completed.is_empty() && run.grasps.is_empty());
+}
+
+#[test]
+fn malformed_payloads_and_configs_are_permanent_errors() {
+    let (job, artifacts) = mug_job();
+    for (kind, payload) in [
+        (JobKind::PrepareObject, json!({"object_id": "not a uuid"})),
+        (JobKind::PrepareObject, json!([1, 2, 3])),
+        (JobKind::SynthesizePart, json!({"part": "handle"})),
+        (JobKind::ValidatePart, json!(null)),
+    ] {
+        let err = run_job(kind, &payload, &artifacts).unwrap_err();
+        assert!(!err.retryable, "{kind} {payload}: {err}");
+        assert!(err.message.contains(&format!("malformed `{kind}` payload")), "{err}");
+    }
+    for (field, value) in [
+        ("config", json!({"synth": {"optim": {"iters": 3}}})),
+        ("styles", json!(["grab"])),
+        ("shard_size", json!(0)),
+    ] {
+        let mut payload = job.payload.clone();
+        payload["options"][field] = value;
+        let err = run_job(JobKind::PrepareObject, &payload, &artifacts).unwrap_err();
+        assert!(!err.retryable, "{field}: {err}");
+    }
+    // A mesh that was never fetched is worth retrying.
+    let err = run_job(JobKind::PrepareObject, &job.payload, &ArtifactSet::new()).unwrap_err();
+    assert!(err.retryable, "{err}");
+}
