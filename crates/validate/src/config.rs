@@ -111,11 +111,17 @@ pub struct SimConfig {
     /// Density of the hand links, kg/m³ (plastic-like; gives finger links of ~10–20 g).
     pub link_density: f64,
     /// PD stiffness of every finger joint motor, N·m/rad. Menagerie's Shadow actuators use
-    /// kp = 0.4–10; 5 is chosen so the squeeze offset yields a firm but bounded grip.
+    /// kp = 0.4–10; 10 is chosen so the squeeze offset yields a firm grip bounded by the torque
+    /// limit. Below about kp = 10 with kd = 0.5 (e.g. kp = 5, kd = 0.1) rapier's force-based
+    /// multibody motors settle short of their targets (0.1 rad at the proximal joints with no
+    /// load), so the fingers never reach the grasp; `sim::tests` checks they do.
     pub joint_stiffness: f64,
-    /// PD damping of every finger joint motor, N·m·s/rad (over-damped for ~20 g links).
+    /// PD damping of every finger joint motor, N·m·s/rad (over-damped for ~20 g links; see the
+    /// stiffness for why not less).
     pub joint_damping: f64,
-    /// Torque limit of every finger joint motor, N·m (Menagerie's finger `forcerange` is ±1 N·m).
+    /// Torque limit of every finger joint motor, N·m. Menagerie's finger `forcerange` is ±1 N·m;
+    /// 0.5 is chosen because at 1 N·m the squeeze makes rapier's contacts creep: the analytic
+    /// two-pad gripper of `tests/gripper.rs`, a grasp that must hold, turned 17° under a push.
     pub joint_max_torque: f64,
     /// Interpolation waypoints of each closing phase (pregrasp → grasp, grasp → squeeze), as
     /// DexGraspBench's `_control_hand_with_interp` (10).
@@ -148,9 +154,9 @@ impl Default for SimConfig {
             object_mass_kg: 0.1,
             friction: 0.6,
             link_density: 1000.0,
-            joint_stiffness: 5.0,
-            joint_damping: 0.1,
-            joint_max_torque: 1.0,
+            joint_stiffness: 10.0,
+            joint_damping: 0.5,
+            joint_max_torque: 0.5,
             closing_waypoints: 10,
             steps_per_waypoint: 10,
             push_duration_s: 2.0,

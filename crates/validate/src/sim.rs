@@ -354,3 +354,57 @@ pub(crate) fn gravity_test(
     }
     results
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The simulated fingers go where forward kinematics says: driving the motors from the
+    /// pregrasp to a target and letting them settle (no contact, no gravity) puts every link
+    /// body at the hand model's pose for that target. Catches a sign or frame error in the
+    /// joint construction, which would make the fingers open when told to close, and motor gains
+    /// too soft for rapier's multibody solver (kp 5, kd 0.1 settled 0.1 rad short at the
+    /// proximal joints, 19 mm at the little fingertip).
+    #[test]
+    fn driven_links_settle_at_the_forward_kinematics_of_their_target() {
+        let model = dexgrasp_hand::HandModel::builtin("shadow_right").expect("built-in hand");
+        let hand = HandSpec::from_model(&model).expect("hand spec");
+        // A small cube a metre away: present, never touched.
+        let cube: Vec<Point3<f64>> = (0..8)
+            .map(|i| {
+                Point3::new(
+                    1.0 + 0.01 * f64::from(i & 1),
+                    0.01 * f64::from((i >> 1) & 1),
+                    0.01 * f64::from((i >> 2) & 1),
+                )
+            })
+            .collect();
+        let object = SimObject::new("cube", &[cube], 0.1).expect("object");
+        let palm = Isometry3::identity();
+        let mut pregrasp = vec![0.0; hand.joint_names.len()];
+        hand.clamp_to_limits(&mut pregrasp);
+        let mut target: Vec<f64> = pregrasp
+            .iter()
+            .zip(&hand.joint_limits)
+            .map(|(q, (lo, hi))| (q + 0.4).clamp(*lo, *hi))
+            .collect();
+        hand.clamp_to_limits(&mut target);
+        let config = SimConfig::default();
+        let mut world = World::new(&hand, &object, &palm, &pregrasp, &config);
+        let mut pipeline = PhysicsPipeline::new();
+        world.drive(&mut pipeline, &pregrasp, &target);
+        world.step(&mut pipeline, 250);
+        let expected = hand.link_poses(&palm, &target);
+        // The link bodies were inserted first, in link order, and nothing was removed, so the
+        // arena iterates them in that order.
+        let links: Vec<_> =
+            world.bodies.iter().filter(|(h, _)| *h != world.object).map(|(_, b)| b).collect();
+        assert_eq!(links.len(), expected.len());
+        let mut worst: f64 = 0.0;
+        for (body, pose) in links.iter().zip(&expected) {
+            worst =
+                worst.max((body.position().translation.vector - pose.translation.vector).norm());
+        }
+        assert!(worst < 5e-4, "a link settled {:.2} mm from its FK pose", worst * 1e3);
+    }
+}
