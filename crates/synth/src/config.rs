@@ -27,6 +27,13 @@ pub struct EnergyConfig {
     pub w_limit: f64,
     /// Weight of the hand–object sphere penetration (per metre).
     pub w_pen: f64,
+    /// How far a collision sphere may reach into the object before `E_pen` counts it, metres.
+    /// The spheres cover the exact link shapes and bulge past them (mean 0.75–3.9 mm per link,
+    /// 3.1–4.0 mm at the finger pads): without this allowance `E_pen` holds every pad that
+    /// distance off the surface it is meant to touch. 2 mm leaves the pads about 1 mm off the
+    /// surface (the validator's squeeze closes that gap) and keeps the exact shapes, which the
+    /// validator checks against its 3 mm limit, shallower than 3 mm on the example objects.
+    pub pen_allowance: f64,
     /// Weight of the self-penetration between non-adjacent links' spheres (per metre).
     pub w_spen: f64,
     /// Weight of the contact-direction term (dimensionless).
@@ -57,6 +64,7 @@ impl Default for EnergyConfig {
             w_reg: 1.0,
             w_limit: 10.0,
             w_pen: 300.0,
+            pen_allowance: 0.002,
             w_spen: 100.0,
             w_dir: 0.2,
             w_palm: 1.0,
@@ -187,6 +195,7 @@ impl SynthConfig {
             ("energy.w_reg", e.w_reg),
             ("energy.w_limit", e.w_limit),
             ("energy.w_pen", e.w_pen),
+            ("energy.pen_allowance", e.pen_allowance),
             ("energy.w_spen", e.w_spen),
             ("energy.w_dir", e.w_dir),
             ("energy.w_palm", e.w_palm),

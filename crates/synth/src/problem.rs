@@ -124,6 +124,8 @@ pub struct GraspProblem<'a, F: ObjectField> {
     contacts: Vec<ContactCandidate>,
     is_tip: Vec<bool>,
     radii: Vec<f64>,
+    // Radii less the penetration allowance, for `E_pen`.
+    pen_radii: Vec<f64>,
     kin: Kinematics,
     pose: HandPose,
     forces: ForceSolution,
@@ -164,6 +166,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             contacts: contacts.to_vec(),
             is_tip: contacts.iter().map(|c| c.finger != Finger::Palm).collect(),
             radii: spheres.iter().map(|s| s.radius).collect(),
+            pen_radii: spheres.iter().map(|s| (s.radius - config.pen_allowance).max(0.0)).collect(),
             kin: Kinematics::with_sizes(n_links, hand.num_joints()),
             pose: HandPose::new(Isometry3::identity(), vec![0.0; hand.num_joints()]),
             forces: ForceSolution::ones(contacts.len()),
@@ -287,7 +290,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             let (distance, gradient) = self.field.distance_with_gradient(&self.centers[k]);
             self.center_samples[k] = DistanceSample { distance, gradient };
         }
-        let e_pen = penetration_energy(&self.center_samples, &self.radii, &mut self.d_centers);
+        let e_pen = penetration_energy(&self.center_samples, &self.pen_radii, &mut self.d_centers);
         let w_pen = c.w_reg * c.w_pen;
         let w_spen = c.w_reg * c.w_spen;
         self.d_spen.iter_mut().for_each(|d| *d = Vector3::zeros());

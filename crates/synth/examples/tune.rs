@@ -1,0 +1,157 @@
+//! Synthesis + validation on one example part, with the diagnostics used to tune the defaults:
+//! quick-quality fractions, per-term energy medians, validation yield and rejection reasons.
+//!
+//! `cargo run --release -p dexgrasp-synth --example tune -- OBJECT PART STYLE [INITS] [CONFIG_JSON]`
+//! e.g. `… --example tune -- mug handle wrap 64 '{"optim":{"iterations":300}}'`
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use dexgrasp_hand::{HandModel, Style};
+use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig};
+use dexgrasp_synth::quality::assess;
+use dexgrasp_synth::{candidate_record, synthesize, SynthConfig};
+use dexgrasp_validate::{validate_records, ValidateConfig};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let name = args.first().map(String::as_str).unwrap_or("mug");
+    let part_name = args.get(1).map(String::as_str).unwrap_or("handle");
+    let style: Style = args.get(2).map(String::as_str).unwrap_or("wrap").parse().expect("style");
+    let inits: u64 = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(32);
+    let config: SynthConfig = match args.get(4) {
+        Some(json) => serde_json::from_str(json).expect("config JSON"),
+        None => SynthConfig::default(),
+    };
+    let hand = HandModel::builtin("shadow_right").expect("built-in hand");
+    let mesh = examples::all()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, m)| m)
+        .expect("an example object");
+    let loaded = LoadedObject {
+        category: name.into(),
+        mesh,
+        real_size: None,
+        label_checksum: None,
+        repairs: Vec::new(),
+    };
+    let object = prepare(loaded, &PrepareConfig::default()).expect("example prepares");
+    let part = object.part_index(part_name).expect("part");
+
+    if std::env::var_os("TUNE_SPHERES").is_some() {
+        // How far each contact point lies inside its own link's sphere proxy: the penetration the
+        // proxy reports when that contact exactly touches the surface.
+        for c in hand.contact_candidates(style) {
+            let inside = hand
+                .collision_spheres()
+                .iter()
+                .filter(|s| s.link == c.link)
+                .map(|s| s.radius - (c.point_in_link - s.center_in_link).norm())
+                .fold(f64::NEG_INFINITY, f64::max);
+            println!("  contact {}: {:.2} mm inside its link's spheres", c.name, inside * 1e3);
+        }
+    }
+    let began = Instant::now();
+    let candidates =
+        synthesize(&object, &hand, part, style, 0..inits, 0, &config).expect("synthesis");
+    let synth_s = began.elapsed().as_secs_f64();
+    let checks: Vec<_> =
+        candidates.iter().map(|c| assess(&object, &hand, part, style, &c.pose)).collect();
+    let pass = checks.iter().filter(|q| q.passes()).count();
+    let tips = checks.iter().filter(|q| q.max_tip_distance <= 0.005).count();
+    let pen = checks.iter().filter(|q| q.max_penetration < 0.003).count();
+    let other = checks.iter().filter(|q| !q.touches_other_part).count();
+    println!(
+        "{name}/{part_name} {style}: {inits} in {synth_s:.2} s ({:.1}/s); quick pass {pass} (tips {tips}, pen {pen}, no-other {other})",
+        inits as f64 / synth_s
+    );
+    println!(
+        "  median max tip distance {:.1} mm, max pen {:.1} mm",
+        median(checks.iter().map(|q| q.max_tip_distance * 1e3).collect()),
+        median(checks.iter().map(|q| q.max_penetration * 1e3).collect())
+    );
+    if std::env::var_os("TUNE_CONTACTS").is_some() {
+        for c in candidates.iter().take(6) {
+            let kin = hand.forward_kinematics(&c.pose);
+            let mut line = format!("  #{}:", c.index);
+            for k in hand.contact_candidates(style) {
+                let p = kin.point_in_world(k.link, &k.point_in_link);
+                line.push_str(&format!(" {} {:.1}", k.name, object.signed_distance(&p) * 1e3));
+            }
+            let joints: Vec<String> = c.pose.joints.iter().map(|q| format!("{q:.2}")).collect();
+            println!("{line} mm; joints {}", joints.join(" "));
+        }
+    }
+    let mut line = String::from("  median terms:");
+    for (i, (term, _)) in candidates[0].energy.named().iter().enumerate() {
+        let m = median(candidates.iter().map(|c| c.energy.named()[i].1).collect());
+        line.push_str(&format!(" {term} {m:.4}"));
+    }
+    println!("{line}");
+
+    let mut records: Vec<_> = candidates
+        .iter()
+        .map(|c| candidate_record(&object, &hand, part, style, 0, &config, c))
+        .collect();
+    let began = Instant::now();
+    let validate_config: ValidateConfig = match std::env::var("TUNE_VALIDATE") {
+        Ok(json) => serde_json::from_str(&json).expect("validate config JSON"),
+        Err(_) => ValidateConfig::default(),
+    };
+    let report =
+        validate_records(&object, &hand, &mut records, &validate_config).expect("validate");
+    let val_s = began.elapsed().as_secs_f64();
+    if std::env::var_os("TUNE_CONTACTS").is_some() {
+        for r in records.iter().take(6) {
+            let v = r.validation.as_ref().expect("validated");
+            let g: Vec<String> = v
+                .gravity
+                .iter()
+                .map(|(d, g)| format!("{d} {:.0}mm/{:.0}°", g.translation_mm, g.rotation_deg))
+                .collect();
+            println!(
+                "  #{}: valid {} pen {:.1} spen {:.1} q1 {:.3} fingers {:?} {:?} {}",
+                r.index,
+                v.valid,
+                v.pen_mm,
+                v.spen_mm,
+                v.q1,
+                v.contact_fingers,
+                v.reasons,
+                g.join(" ")
+            );
+        }
+    }
+    let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
+    let mut valid = 0;
+    let mut pens = Vec::new();
+    let mut q1 = Vec::new();
+    for r in &records {
+        let v = r.validation.as_ref().expect("validated");
+        if v.valid {
+            valid += 1;
+            pens.push(v.pen_mm);
+            q1.push(v.q1);
+        }
+        for reason in &v.reasons {
+            *reasons.entry(reason.clone()).or_default() += 1;
+        }
+    }
+    println!(
+        "  valid {valid}/{inits} ({:.1} %) in {val_s:.2} s ({:.1}/s); mean pen {:.2} mm, mean q1 {:.3}; reasons {reasons:?}",
+        100.0 * valid as f64 / inits as f64,
+        inits as f64 / val_s,
+        pens.iter().sum::<f64>() / pens.len().max(1) as f64,
+        q1.iter().sum::<f64>() / q1.len().max(1) as f64,
+    );
+    let _ = report;
+}
