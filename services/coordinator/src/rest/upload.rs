@@ -21,7 +21,8 @@ use std::path::{Component, Path as FsPath};
 use axum::extract::{Multipart, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
-use dexgrasp_store::{BatchOptions, NewArtifact, NewBatch, NewJob, NewObject, NewPart};
+use dexgrasp_pipeline::PipelineConfig;
+use dexgrasp_store::BatchOptions;
 use serde::Deserialize;
 use serde_json::{json, Value};
 use uuid::Uuid;
@@ -29,9 +30,7 @@ use uuid::Uuid;
 use super::auth::{check, Access};
 use super::context::ApiContext;
 use super::error::{ApiError, ApiResult, ErrorDetail};
-
-/// Kind of the first job of every object.
-pub const PREPARE_KIND: &str = "prepare_object";
+use crate::submit::{object_batch, ObjectFiles};
 
 /// The batch manifest.
 #[derive(Debug, Clone, Deserialize)]
@@ -118,6 +117,8 @@ impl ManifestOptions {
         if options.seed > i64::MAX as u64 {
             return Err(bad(format!("`seed` must be at most {}", i64::MAX)));
         }
+        // Refuse a configuration every job would refuse, before anything is stored.
+        PipelineConfig::from_json(&options.config).map_err(|e| bad(e.message))?;
         Ok(options)
     }
 }
@@ -280,18 +281,6 @@ fn parse_objects(
         .collect())
 }
 
-fn media_type(file: &str) -> &'static str {
-    match FsPath::new(file).extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase) {
-        Some(e) if e == "obj" => "model/obj",
-        Some(e) if e == "stl" => "model/stl",
-        Some(e) if e == "ply" => "model/ply",
-        Some(e) if e == "glb" => "model/gltf-binary",
-        Some(e) if e == "gltf" => "model/gltf+json",
-        Some(e) if e == "json" => "application/json",
-        _ => "application/octet-stream",
-    }
-}
-
 /// `POST /v1/batches`.
 pub async fn create(
     State(ctx): State<ApiContext>,
@@ -352,58 +341,36 @@ async fn store_batch(
     parsed: Vec<Parsed>,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     let batch_id = Uuid::new_v4();
-    let mut digests = BTreeMap::new();
-    let mut artifacts = Vec::with_capacity(files.len());
-    for (name, bytes) in files {
-        let artifact = NewArtifact::new(media_type(&name), bytes);
-        digests.insert(name, artifact.digest());
-        artifacts.push(artifact);
-    }
-    let mut objects = Vec::with_capacity(parsed.len());
-    let mut jobs = Vec::with_capacity(parsed.len());
-    let mut created = Vec::with_capacity(parsed.len());
-    for (entry, parsed) in manifest.objects.iter().zip(parsed) {
-        let id = Uuid::new_v4();
-        let mesh = digests[&entry.mesh];
-        let labels = entry.face_labels.as_ref().map(|f| digests[f]);
-        let names = entry.part_names.as_ref().map(|f| digests[f]);
-        let payload = json!({
-            "object_id": id,
-            "name": entry.name,
-            "category": parsed.category,
-            "mesh": mesh.to_hex(),
-            "mesh_file": entry.mesh,
-            "face_labels": labels.map(|d| d.to_hex()),
-            "part_names": names.map(|d| d.to_hex()),
-            "real_size": entry.real_size,
-        });
-        let mut job = NewJob::new(PREPARE_KIND, format!("{PREPARE_KIND}/{id}"), payload);
-        job.object_id = Some(id);
-        jobs.push(job);
-        created.push(json!({
-            "id": id, "name": entry.name, "category": parsed.category, "parts": parsed.part_names,
-        }));
-        objects.push(NewObject {
-            id,
+    // A file may serve several objects: each takes a copy, the batch stores it once.
+    let file = |name: &String| (name.clone(), files.get(name).cloned().unwrap_or_default());
+    let objects: Vec<ObjectFiles> = manifest
+        .objects
+        .iter()
+        .zip(parsed)
+        .map(|(entry, parsed)| ObjectFiles {
             name: entry.name.clone(),
             category: parsed.category,
-            mesh,
-            labels,
-            parts: parsed
-                .part_names
-                .iter()
-                .map(|name| NewPart {
-                    name: name.clone(),
-                    category: String::new(),
-                    obb: None,
-                    info: Value::Null,
-                })
-                .collect(),
-            part_names: parsed.part_names,
-        });
-    }
-    let batch =
-        NewBatch { id: batch_id, name: manifest.name.clone(), options, artifacts, objects, jobs };
+            mesh_file: entry.mesh.clone(),
+            mesh: file(&entry.mesh).1,
+            face_labels: entry.face_labels.as_ref().map(file),
+            part_names: entry.part_names.as_ref().map(file),
+            real_size: entry.real_size,
+            parts: parsed.part_names,
+        })
+        .collect();
+    let created: Vec<Value> = objects
+        .iter()
+        .map(|o| json!({"name": o.name, "category": o.category, "parts": o.parts}))
+        .collect();
+    let (batch, ids) = object_batch(batch_id, &manifest.name, options, objects);
+    let created: Vec<Value> = created
+        .into_iter()
+        .zip(ids)
+        .map(|(mut object, id)| {
+            object["id"] = json!(id);
+            object
+        })
+        .collect();
     let outcome = ctx.store.create_batch(batch).await?;
     tracing::info!(batch = %batch_id, objects = outcome.objects, jobs = outcome.jobs, "batch created");
     Ok((
@@ -437,5 +404,15 @@ mod tests {
         assert_eq!(options, BatchOptions::default());
         let bad = ManifestOptions { styles: Some(vec!["grab".into()]), ..Default::default() };
         assert_eq!(bad.resolve().unwrap_err().status, 400);
+        let bad = ManifestOptions {
+            config: Some(json!({"synth": {"optim": {"iters": 3}}})),
+            ..Default::default()
+        };
+        assert_eq!(bad.resolve().unwrap_err().status, 400);
+        let good = ManifestOptions {
+            config: Some(json!({"synth": {"optim": {"iterations": 3}}})),
+            ..Default::default()
+        };
+        assert!(good.resolve().is_ok());
     }
 }
