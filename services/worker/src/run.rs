@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use dexgrasp_pipeline::{required_artifacts, run_job, ArtifactSet, JobError, JobKind, JobOutput};
+use dexgrasp_pipeline::{required_artifacts, ArtifactSet, JobError, JobKind, JobOutput, Runner};
 use dexgrasp_proto::v1::{
     ArtifactUpload, CompleteRequest, FailRequest, FetchArtifactRequest, HeartbeatRequest, LeaseRef,
     LeaseRequest, LeaseStatus, LeasedJob, ReleaseRequest,
@@ -40,6 +40,8 @@ struct Ctx {
     config: WorkerConfig,
     client: Client,
     cache: ArtifactCache,
+    /// Runs the jobs, with decoded prepared objects cached across them.
+    runner: Arc<Runner>,
     shutdown: Shutdown,
     /// Leases held, each with its "lost or cancelled" flag.
     held: Mutex<HashMap<Key, Arc<AtomicBool>>>,
@@ -81,6 +83,7 @@ pub async fn run(config: WorkerConfig, shutdown: Shutdown) -> Result<WorkerRepor
     let ctx = Arc::new(Ctx {
         client: client(&config)?,
         cache: ArtifactCache::new(config.cache_bytes),
+        runner: Arc::new(Runner::default()),
         shutdown: shutdown.clone(),
         held: Mutex::new(HashMap::new()),
         heartbeat_ms: AtomicU64::new(10_000),
@@ -269,7 +272,8 @@ async fn prepare_and_run(ctx: &Ctx, job: &LeasedJob) -> Result<JobOutput, JobErr
         artifacts.insert(digest, data);
     }
     debug!(job = job.lease.as_ref().map_or(0, |l| l.job_id), %kind, "running");
-    tokio::task::spawn_blocking(move || run_job(kind, &payload, &artifacts))
+    let runner = ctx.runner.clone();
+    tokio::task::spawn_blocking(move || runner.run(kind, &payload, &artifacts))
         .await
         .unwrap_or_else(|e| Err(JobError::transient(format!("the job function panicked: {e}"))))
 }

@@ -23,7 +23,8 @@ pub struct Args {
     /// Worker id in leases and logs (default: worker-<pid>).
     #[arg(long, env = "DEXGRASP_WORKER_ID")]
     worker_id: Option<String>,
-    /// Job kinds to run, comma-separated (default: all).
+    /// Job kinds to run, comma-separated: prepare_object, synthesize_part, validate_part, echo
+    /// (default: all of them).
     #[arg(long, env = "DEXGRASP_KINDS", value_delimiter = ',')]
     kinds: Vec<String>,
     /// Time running jobs get to finish on shutdown before their leases are released, seconds.
