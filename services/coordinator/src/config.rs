@@ -3,8 +3,9 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
-/// Everything the coordinator needs to know besides its database.
-#[derive(Debug, Clone)]
+/// Everything the coordinator needs to know besides its database. Its `Debug` output shows
+/// whether each token is set, never the token.
+#[derive(Clone)]
 pub struct CoordinatorConfig {
     /// REST API address (`DEXGRASP_LISTEN`); port 0 picks a free port.
     pub listen: SocketAddr,
@@ -58,5 +59,51 @@ impl CoordinatorConfig {
         self.lease_duration = lease;
         self.heartbeat_interval = lease / 3;
         self
+    }
+}
+
+/// What `Debug` prints in place of a secret.
+pub(crate) const REDACTED: &str = "<redacted>";
+
+/// A token as `Debug` may show it: whether it is set, not what it is.
+pub(crate) fn redact(token: &Option<String>) -> Option<&'static str> {
+    token.as_ref().map(|_| REDACTED)
+}
+
+impl std::fmt::Debug for CoordinatorConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CoordinatorConfig")
+            .field("listen", &self.listen)
+            .field("grpc_listen", &self.grpc_listen)
+            .field("worker_token", &REDACTED)
+            .field("operator_token", &redact(&self.operator_token))
+            .field("read_token", &redact(&self.read_token))
+            .field("lease_duration", &self.lease_duration)
+            .field("heartbeat_interval", &self.heartbeat_interval)
+            .field("rescue_interval", &self.rescue_interval)
+            .field("metrics_interval", &self.metrics_interval)
+            .field("drain_timeout", &self.drain_timeout)
+            .field("max_lease_batch", &self.max_lease_batch)
+            .finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn debug_output_never_shows_a_token() {
+        let addr: SocketAddr = "127.0.0.1:0".parse().unwrap();
+        let mut config = CoordinatorConfig::new(addr, addr, "worker-secret-1");
+        config.operator_token = Some("operator-secret-2".into());
+        config.read_token = Some("reader-secret-3".into());
+        for text in [format!("{config:?}"), format!("{config:#?}")] {
+            assert!(!text.contains("secret"), "{text}");
+            assert!(text.contains("worker_token") && text.contains(REDACTED), "{text}");
+            assert!(text.contains("lease_duration"), "{text}");
+        }
+        config.read_token = None;
+        assert!(format!("{config:?}").contains("read_token: None"));
     }
 }

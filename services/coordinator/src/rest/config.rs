@@ -2,8 +2,9 @@
 
 use std::time::Duration;
 
-/// How the REST API authenticates and protects itself.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// How the REST API authenticates and protects itself. Its `Debug` output shows whether each
+/// token is set, never the token.
+#[derive(Clone, PartialEq, Eq)]
 pub struct RestConfig {
     /// Bearer token required for writes (batch upload, cancel, requeue). `None` disables writes.
     pub operator_token: Option<String>,
@@ -36,5 +37,38 @@ impl Default for RestConfig {
             max_concurrent_requests: 256,
             export_chunk: 2_000,
         }
+    }
+}
+
+impl std::fmt::Debug for RestConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use crate::config::redact;
+        f.debug_struct("RestConfig")
+            .field("operator_token", &redact(&self.operator_token))
+            .field("read_token", &redact(&self.read_token))
+            .field("max_upload_bytes", &self.max_upload_bytes)
+            .field("max_body_bytes", &self.max_body_bytes)
+            .field("max_objects_per_batch", &self.max_objects_per_batch)
+            .field("request_timeout", &self.request_timeout)
+            .field("max_concurrent_requests", &self.max_concurrent_requests)
+            .field("export_chunk", &self.export_chunk)
+            .finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn debug_output_never_shows_a_token() {
+        let config = RestConfig {
+            operator_token: Some("operator-secret".into()),
+            read_token: Some("reader-secret".into()),
+            ..RestConfig::default()
+        };
+        let text = format!("{config:?}");
+        assert!(!text.contains("secret"), "{text}");
+        assert!(text.contains("operator_token: Some(\"<redacted>\")"), "{text}");
     }
 }
