@@ -127,6 +127,9 @@ impl World {
         // Hand-scale scene: tolerances of rapier's defaults (1 mm slop at length unit 1 m)
         // scaled to 0.1 mm.
         params.length_unit = 0.1;
+        // One Coulomb friction constraint per contact point: rapier's default "simplified" model
+        // (one per group of four plus a twist constraint) lets a squeezed object creep.
+        params.friction_model = FrictionModel::Coulomb;
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut multibody_joints = MultibodyJointSet::new();
