@@ -6,7 +6,7 @@ use dexgrasp_hand::HandModel;
 use dexgrasp_mesh::PreparedObject;
 use nalgebra::Point3;
 
-use crate::hand_spec::{Finger, HandSpec, JointSpec, LinkShape, LinkSpec};
+use crate::hand_spec::{HandSpec, JointSpec, LinkShape, LinkSpec};
 use crate::object::{ObjectGeometry, SurfaceHit};
 use crate::{validate_records_with, Report, ValidateConfig, ValidateError, Validator};
 
@@ -46,17 +46,6 @@ impl ObjectGeometry for PreparedObject {
     }
 }
 
-fn finger(f: dexgrasp_hand::Finger) -> Finger {
-    match f {
-        dexgrasp_hand::Finger::Thumb => Finger::Thumb,
-        dexgrasp_hand::Finger::Index => Finger::Index,
-        dexgrasp_hand::Finger::Middle => Finger::Middle,
-        dexgrasp_hand::Finger::Ring => Finger::Ring,
-        dexgrasp_hand::Finger::Little => Finger::Little,
-        dexgrasp_hand::Finger::Palm => Finger::Palm,
-    }
-}
-
 impl HandSpec {
     /// The validator's view of a hand model: links with their joints, exact shapes and fingers,
     /// the fingertip links, and the adjacency used by the self-penetration check
@@ -74,7 +63,7 @@ impl HandSpec {
                 joint: link
                     .joint
                     .map(|j| JointSpec { index: j, axis_in_link: *model.joint_axis_in_link(j) }),
-                finger: finger(link.finger),
+                finger: link.finger,
                 shapes: model
                     .link_shapes(i)
                     .iter()

@@ -19,7 +19,7 @@ pub fn caption(part: &str, object: &str, fingers: &[Finger]) -> String {
     let mut sorted = fingers.to_vec();
     sorted.sort_unstable();
     sorted.dedup();
-    let names: Vec<&str> = sorted.iter().map(|f| f.name()).collect();
+    let names: Vec<&str> = sorted.iter().map(|f| f.as_str()).collect();
     let part = part.replace('_', " ");
     let object = object.replace('_', " ");
     if names.is_empty() {

@@ -7,44 +7,8 @@ use parry3d_f64::shape::SharedShape;
 
 use crate::ValidateError;
 
-/// What a link belongs to, in caption order (thumb → little, then palm).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Finger {
-    /// Thumb.
-    Thumb,
-    /// Index (first) finger.
-    Index,
-    /// Middle finger.
-    Middle,
-    /// Ring finger.
-    Ring,
-    /// Little finger.
-    Little,
-    /// The palm (and anything rigidly attached to it).
-    Palm,
-}
-
-impl Finger {
-    /// All fingers in caption order.
-    pub const ALL: [Finger; 6] =
-        [Finger::Thumb, Finger::Index, Finger::Middle, Finger::Ring, Finger::Little, Finger::Palm];
-
-    /// The five digits (no palm), thumb first.
-    pub const DIGITS: [Finger; 5] =
-        [Finger::Thumb, Finger::Index, Finger::Middle, Finger::Ring, Finger::Little];
-
-    /// Lower-case name used in records and captions.
-    pub fn name(self) -> &'static str {
-        match self {
-            Finger::Thumb => "thumb",
-            Finger::Index => "index",
-            Finger::Middle => "middle",
-            Finger::Ring => "ring",
-            Finger::Little => "little",
-            Finger::Palm => "palm",
-        }
-    }
-}
+/// What a link belongs to, in caption order (thumb → little, then palm): the hand crate's type.
+pub use dexgrasp_hand::Finger;
 
 /// One exact collision shape rigidly attached to a link.
 #[derive(Clone)]

@@ -186,7 +186,7 @@ impl<'a> Validator<'a> {
             spen_mm: spen * 1e3,
             gravity,
             q1,
-            contact_fingers: contact_fingers.iter().map(|f| f.name().to_owned()).collect(),
+            contact_fingers: contact_fingers.iter().map(|f| f.as_str().to_owned()).collect(),
             touches_part,
             grasps_part,
             caption: caption(self.object.part_name(part), self.object.category(), &contact_fingers),
