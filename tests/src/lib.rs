@@ -89,6 +89,8 @@ pub struct CoordinatorOptions {
     pub grpc_port: u16,
     /// REST port; 0 picks one.
     pub rest_port: u16,
+    /// Operator token of the REST API (batch upload); `None` refuses uploads.
+    pub operator_token: Option<String>,
 }
 
 impl Default for CoordinatorOptions {
@@ -99,6 +101,7 @@ impl Default for CoordinatorOptions {
             retry_base_seconds: 0.1,
             grpc_port: 0,
             rest_port: 0,
+            operator_token: None,
         }
     }
 }
@@ -117,8 +120,12 @@ pub struct CoordinatorProcess {
 impl CoordinatorProcess {
     /// Starts a coordinator on `database_url` and waits (≤ 30 s) until both ports are bound.
     pub fn spawn(database_url: &str, options: &CoordinatorOptions) -> Self {
-        let mut child = Command::new(dexgrasp_binary())
-            .arg("coordinator")
+        let mut command = Command::new(dexgrasp_binary());
+        command.arg("coordinator");
+        if let Some(token) = &options.operator_token {
+            command.args(["--operator-token", token]);
+        }
+        let mut child = command
             .args(["--database-url", database_url])
             .args(["--listen", &format!("127.0.0.1:{}", options.rest_port)])
             .args(["--grpc-listen", &format!("127.0.0.1:{}", options.grpc_port)])

@@ -2,7 +2,8 @@
 //! served over HTTP on a free loopback port, batches uploaded as multipart like `dexgrasp submit`
 //! does. Grasps are ingested through the store's completion API (as the coordinator does when a
 //! validation job finishes), so read tests do not wait on synthesis; their generator below is
-//! the independent truth the answers are checked against.
+//! the independent truth the answers are checked against. One test uploads real example objects
+//! to a `dexgrasp coordinator` process and waits for real workers to finish them.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::AtomicBool;
@@ -715,4 +716,115 @@ async fn openapi_lists_every_route_and_every_listed_route_is_served() {
         }
     }
     app.finish().await;
+}
+
+fn example_file(path: &str) -> Vec<u8> {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/objects").join(path);
+    std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_upload_of_two_example_objects_completes_through_real_workers() {
+    use dexgrasp_e2e::{eventually, CoordinatorOptions, CoordinatorProcess, WorkerProcess, TOKEN};
+
+    let db = TestDatabase::create(4).await.expect("fresh test database");
+    let store = PgStore::new(db.pool().clone(), PgStoreConfig::default());
+    let coordinator = CoordinatorProcess::spawn(
+        db.url(),
+        &CoordinatorOptions { operator_token: Some(OPERATOR.into()), ..Default::default() },
+    );
+    let base = format!("http://{}", coordinator.rest);
+    let http = reqwest::Client::new();
+    let (inits, shard) = (4u64, 2u64);
+    let manifest = json!({
+        "name": "examples",
+        "options": {
+            "styles": ["wrap", "pinch"], "inits_per_part": inits, "shard_size": shard, "seed": 5,
+            "config": {
+                "prepare": {"samples_per_part": 256, "sdf_spacing": 0.005, "sdf_exact_band": 0.01,
+                            "vhacd_resolution": 16},
+                "synth": {"optim": {"iterations": 20}},
+                "validate": {"sim": {"push_duration_s": 0.5}}
+            }
+        },
+        "objects": [
+            {"name": "mug", "mesh": "mug.obj", "category": "mug"},
+            {"name": "hammer", "mesh": "hammer.obj"}
+        ]
+    });
+    let mut form = reqwest::multipart::Form::new().text("manifest", manifest.to_string());
+    for (name, path) in [("mug.obj", "mug/mug.obj"), ("hammer.obj", "hammer/hammer.obj")] {
+        form =
+            form.part("file", reqwest::multipart::Part::bytes(example_file(path)).file_name(name));
+    }
+    let response = http
+        .post(format!("{base}/v1/batches"))
+        .bearer_auth(OPERATOR)
+        .multipart(form)
+        .send()
+        .await
+        .expect("POST /v1/batches");
+    assert_eq!(response.status(), 201);
+    let batch: Value = response.json().await.unwrap();
+    let id = batch["id"].as_str().unwrap().to_owned();
+    let _worker = WorkerProcess::spawn(&coordinator.grpc_url(), "api-worker", 2, TOKEN, 5.0);
+
+    let get = |path: String| {
+        let (http, base) = (http.clone(), base.clone());
+        async move {
+            let response = http.get(format!("{base}{path}")).send().await.expect("GET");
+            assert_eq!(response.status(), 200, "{path}");
+            response.json::<Value>().await.expect("JSON body")
+        }
+    };
+    let progress = eventually("the batch to finish", Duration::from_secs(120), || {
+        let progress = get(format!("/v1/batches/{id}"));
+        async move {
+            let p = progress.await;
+            let open = p["jobs"]["available"].as_u64()? + p["jobs"]["running"].as_u64()?;
+            (open == 0).then_some(p)
+        }
+    })
+    .await;
+    // Per object: 1 prepare + 2 parts × 2 styles × 2 shards, each synthesized then validated.
+    let per_object = 1 + 2 * (2 * 2 * (inits / shard));
+    assert_eq!(progress["jobs"]["completed"].as_u64(), Some(2 * per_object), "{progress}");
+    assert_eq!(progress["jobs"]["dead"], 0, "{progress}");
+
+    let mut valid_total = 0;
+    for object in batch["objects"].as_array().unwrap() {
+        let object_id = object["id"].as_str().unwrap();
+        let detail = get(format!("/v1/objects/{object_id}")).await;
+        let parts = detail["parts"].as_array().unwrap();
+        assert_eq!(parts.len(), 2, "{detail}");
+        for part in parts {
+            assert!(!part["category"].as_str().unwrap_or("").is_empty(), "{part}");
+            assert!(part["obb"].is_object(), "{part}");
+        }
+        // The yields add up to the candidates, whatever the valid fraction.
+        let yields = store.object_yields(object_id.parse().unwrap()).await.unwrap();
+        assert_eq!(yields.len(), 2 * 2, "one row per part and style: {yields:?}");
+        for y in &yields {
+            assert_eq!(y.candidates, inits, "{y:?}");
+            let rejected = y.candidates - y.valid;
+            assert!(y.rejections.values().sum::<u64>() >= rejected, "{y:?}");
+            assert!(y.rejections.values().all(|&n| n <= rejected), "{y:?}");
+        }
+        let valid: u64 = yields.iter().map(|y| y.valid).sum();
+        let grasps = get(format!("/v1/grasps?object={object_id}&limit=1000")).await;
+        let items = grasps["items"].as_array().unwrap();
+        assert_eq!(items.len() as u64, valid, "one grasp row per valid candidate");
+        for item in items {
+            let record: GraspRecord = serde_json::from_value(item.clone()).expect("a record");
+            let v = record.validation.expect("validated");
+            assert!(v.valid, "{item}");
+            assert!(v.caption.contains(object["category"].as_str().unwrap()), "{}", v.caption);
+        }
+        valid_total += valid;
+    }
+    let stats = get(format!("/v1/stats?batch={id}")).await;
+    assert_eq!(stats["grasps"].as_u64(), Some(valid_total), "{stats}");
+    drop(coordinator);
+    db.drop_database().await.expect("drop test database");
 }

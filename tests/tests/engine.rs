@@ -1,25 +1,33 @@
 //! The engine end to end: PostgreSQL, a `dexgrasp coordinator` process and `dexgrasp worker`
-//! processes, on the engine's deterministic `echo` jobs (issue 6's checks).
+//! processes (issue 6's checks). Completion and determinism run real example objects through the
+//! real pipeline (prepare → synthesize → validate) with tiny settings; the fault-injection tests
+//! use the engine's deterministic `echo` jobs, whose length and failures are set by their payload.
 //!
 //! Each test makes its own database. Tests run one at a time (a shared lock): each starts
 //! several processes, and on a 2-core machine running them side by side would only make the
 //! lease timings flaky.
 
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use dexgrasp_coordinator::submit::{echo_batch, wait_for_batch, EchoObject};
+use dexgrasp_coordinator::submit::{
+    echo_batch, folder_batch, local_inputs, object_batch, read_object_folder, wait_for_batch,
+    EchoObject,
+};
 use dexgrasp_e2e::{
     eventually, signal, wait_exit, CoordinatorOptions, CoordinatorProcess, WorkerProcess, TOKEN,
 };
 use dexgrasp_format::GraspRecord;
-use dexgrasp_pipeline::echo::{self, EchoFailure, EchoInput};
+use dexgrasp_pipeline::echo::{self, EchoInput};
 use dexgrasp_pipeline::{local, ArtifactSet, JobKind};
 use dexgrasp_proto::auth::BearerToken;
 use dexgrasp_proto::v1::worker_service_client::WorkerServiceClient;
 use dexgrasp_proto::v1::{CompleteRequest, LeaseRef, LeaseRequest};
 use dexgrasp_store::testing::TestDatabase;
-use dexgrasp_store::{AttemptOutcome, BatchOptions, JobState, PgStore, PgStoreConfig, Store};
+use dexgrasp_store::{
+    AttemptOutcome, BatchOptions, JobState, NewBatch, PartYield, PgStore, PgStoreConfig, Store,
+};
 use uuid::Uuid;
 
 static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
@@ -69,6 +77,50 @@ fn local_grasps(jobs: &[EchoInput]) -> Vec<serde_json::Value> {
     sorted(run.grasps)
 }
 
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/objects").join(name)
+}
+
+/// Real objects with settings small enough for two cores: 2 styles × 4 initial poses in shards
+/// of 2, a coarse grid, few optimiser iterations, short gravity pushes.
+fn real_options(inits_per_part: u32) -> BatchOptions {
+    BatchOptions {
+        styles: vec!["wrap".into(), "pinch".into()],
+        inits_per_part,
+        shard_size: 2,
+        seed: 13,
+        config: serde_json::json!({
+            "prepare": {"samples_per_part": 256, "sdf_spacing": 0.005, "sdf_exact_band": 0.01,
+                        "vhacd_resolution": 16},
+            "synth": {"optim": {"iterations": 20}},
+            "validate": {"sim": {"push_duration_s": 0.5}},
+        }),
+        ..options()
+    }
+}
+
+/// What a single-process run of the batch's jobs for object `index` produces: its grasps
+/// (sorted) and its yields summed per part and style, as the store sums them.
+fn local_object_run(batch: &NewBatch, index: usize) -> (Vec<serde_json::Value>, Vec<PartYield>) {
+    let (jobs, inputs) = local_inputs(batch).expect("the batch's jobs are pipeline jobs");
+    let run = local::run_to_completion(vec![jobs[index].clone()], inputs);
+    assert!(run.failed.is_empty(), "local run failed: {:?}", run.failed);
+    let mut yields: BTreeMap<(String, String), PartYield> = BTreeMap::new();
+    for y in run.yields {
+        let sum = yields.entry((y.part.clone(), y.style.clone())).or_insert_with(|| PartYield {
+            part: y.part.clone(),
+            style: y.style.clone(),
+            ..PartYield::default()
+        });
+        sum.candidates += y.candidates;
+        sum.valid += y.valid;
+        for (reason, n) in y.rejections {
+            *sum.rejections.entry(reason).or_default() += n;
+        }
+    }
+    (sorted(run.grasps), yields.into_values().collect())
+}
+
 async fn stored_grasps(store: &PgStore, object: Uuid) -> Vec<serde_json::Value> {
     sorted(
         store
@@ -115,29 +167,31 @@ async fn batch_completes_and_equals_a_local_run_with_the_same_seeds() {
     let _serial = SERIAL.lock().await;
     let env = env().await;
     let coordinator = CoordinatorProcess::spawn(env.db.url(), &CoordinatorOptions::default());
-    let mug = tree("mug", 11, 4, 20_000);
-    let kettle = tree("kettle", 12, 3, 20_000);
-    let (batch, ids) = submit(
-        &env.store,
-        vec![
-            EchoObject { name: "mug".into(), jobs: vec![mug.clone()] },
-            EchoObject { name: "kettle".into(), jobs: vec![kettle.clone()] },
-        ],
-    )
-    .await;
+    let (batch, ids) = folder_batch("e2e", real_options(4), &[&example("mug"), &example("hammer")])
+        .expect("the example objects load");
+    let batch_id = batch.id;
+    env.store.create_batch(batch.clone()).await.expect("batch stored");
     let _workers = [
-        WorkerProcess::spawn(&coordinator.grpc_url(), "w1", 2, TOKEN, 5.0),
-        WorkerProcess::spawn(&coordinator.grpc_url(), "w2", 2, TOKEN, 5.0),
+        WorkerProcess::spawn(&coordinator.grpc_url(), "w1", 1, TOKEN, 5.0),
+        WorkerProcess::spawn(&coordinator.grpc_url(), "w2", 1, TOKEN, 5.0),
     ];
-    let progress = wait_for_batch(&env.store, batch, WAIT, Duration::from_millis(100))
+    let progress = wait_for_batch(&env.store, batch_id, WAIT, Duration::from_millis(100))
         .await
         .expect("batch finishes");
-    assert_eq!(progress.count(JobState::Completed), 2 + 4 + 3, "{progress:?}");
-    assert_eq!(progress.total(), 9, "expansion created each job once: {progress:?}");
-    for (id, job) in ids.iter().zip([&mug, &kettle]) {
-        let expected = local_grasps(std::slice::from_ref(job));
-        assert_eq!(expected.len(), job.children.len() * 20);
-        assert_eq!(stored_grasps(&env.store, *id).await, expected);
+    // Per object: 1 prepare + 2 parts × 2 styles × 2 shards, each shard synthesized then validated.
+    let per_object = 1 + 2 * (2 * 2 * 2);
+    assert_eq!(progress.count(JobState::Completed), 2 * per_object, "{progress:?}");
+    assert_eq!(progress.total(), 2 * per_object, "expansion created each job once: {progress:?}");
+    drop(_workers);
+    for (index, id) in ids.iter().enumerate() {
+        let (grasps, yields) = local_object_run(&batch, index);
+        assert_eq!(stored_grasps(&env.store, *id).await, grasps, "object {index}");
+        assert_eq!(env.store.object_yields(*id).await.unwrap(), yields, "object {index}");
+        let candidates: u64 = yields.iter().map(|y| y.candidates).sum();
+        assert_eq!(candidates, 2 * 2 * 4, "every initial pose was validated once");
+        let object = env.store.object(*id).await.unwrap().expect("object stored");
+        assert!(object.prepared.is_some() && object.transform.is_some(), "{object:?}");
+        assert!(object.parts.iter().all(|p| !p.category.is_empty() && p.obb.is_some()));
     }
     drop(coordinator);
     env.db.drop_database().await.expect("test database dropped");
@@ -273,35 +327,32 @@ async fn an_unparseable_object_goes_dead_with_its_error_and_the_rest_completes()
     let _serial = SERIAL.lock().await;
     let env = env().await;
     let coordinator = CoordinatorProcess::spawn(env.db.url(), &CoordinatorOptions::default());
-    let message = "cannot parse mesh `broken.obj`: unexpected token at line 1";
-    let broken = EchoInput {
-        key: "broken/root".into(),
-        fail: Some(EchoFailure { message: message.into(), retryable: false }),
-        ..Default::default()
-    };
-    let good = tree("pan", 21, 2, 10_000);
-    let (batch, ids) = submit(
-        &env.store,
-        vec![
-            EchoObject { name: "broken".into(), jobs: vec![broken] },
-            EchoObject { name: "pan".into(), jobs: vec![good.clone()] },
-        ],
-    )
-    .await;
-    let _worker = WorkerProcess::spawn(&coordinator.grpc_url(), "w", 2, TOKEN, 5.0);
-    let progress = wait_for_batch(&env.store, batch, WAIT, Duration::from_millis(100))
+    // The upload refuses such a mesh; the library path takes it, so the prepare job meets it.
+    let hammer = read_object_folder(&example("hammer")).expect("the example hammer loads");
+    let mut broken = hammer.clone();
+    broken.name = "broken".into();
+    broken.mesh_file = "broken.obj".into();
+    broken.mesh = b"v 0 0 0\nf 1 2 9\nthis is not a mesh\n".to_vec();
+    let (batch, ids) = object_batch(Uuid::new_v4(), "e2e", real_options(2), vec![broken, hammer]);
+    let batch_id = batch.id;
+    env.store.create_batch(batch.clone()).await.expect("batch stored");
+    let worker = WorkerProcess::spawn(&coordinator.grpc_url(), "w", 2, TOKEN, 5.0);
+    let progress = wait_for_batch(&env.store, batch_id, WAIT, Duration::from_millis(100))
         .await
         .expect("batch finishes");
+    drop(worker);
     assert_eq!(progress.count(JobState::Dead), 1, "{progress:?}");
-    assert_eq!(progress.count(JobState::Completed), 3, "{progress:?}");
-    let jobs = env.store.batch_jobs(batch).await.unwrap();
+    assert_eq!(progress.count(JobState::Completed), 1 + 2 * 2 * 2, "{progress:?}");
+    let jobs = env.store.batch_jobs(batch_id).await.unwrap();
     let dead = jobs.iter().find(|j| j.state == JobState::Dead).unwrap();
     assert_eq!(dead.object_id, Some(ids[0]));
-    assert_eq!(dead.last_error.as_deref(), Some(message));
+    let error = dead.last_error.as_deref().unwrap_or_default();
+    assert!(error.contains("cannot load object `broken` (broken.obj)"), "{error}");
     let attempts = env.store.job_attempts(dead.id).await.unwrap();
     assert_eq!(attempts.len(), 1, "a non-retryable error is not retried: {attempts:?}");
     assert_eq!(attempts[0].outcome, AttemptOutcome::Failed);
-    assert_eq!(stored_grasps(&env.store, ids[1]).await, local_grasps(&[good]));
+    let (grasps, _) = local_object_run(&batch, 1);
+    assert_eq!(stored_grasps(&env.store, ids[1]).await, grasps);
     drop(coordinator);
     env.db.drop_database().await.expect("test database dropped");
 }
