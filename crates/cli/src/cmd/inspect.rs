@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use dexgrasp_mesh::{load_object, prepare, LoadOptions, PrepareConfig};
+use dexgrasp_mesh::{prepare, LoadOptions, PrepareConfig};
 use serde_json::json;
 
 /// Arguments of `dexgrasp inspect`.
@@ -34,7 +34,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         real_size: args.real_size,
         ..LoadOptions::default()
     };
-    let loaded = load_object(&args.object, &opts)?;
+    let loaded = super::load_object(&args.object, &opts)?;
     let prepared = prepare(loaded, &PrepareConfig::default())
         .with_context(|| format!("preparing {}", args.object.display()))?;
     let parts: Vec<_> = prepared

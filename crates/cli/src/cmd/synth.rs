@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context as _};
 use dexgrasp_hand::{HandModel, Style};
-use dexgrasp_mesh::{load_object, prepare, LoadOptions, PrepareConfig};
+use dexgrasp_mesh::{prepare, LoadOptions, PrepareConfig};
 use dexgrasp_synth::quality::assess;
 use dexgrasp_synth::{
     candidate_record, Candidate, SynthConfig, SynthError, SynthSetup, DEFAULT_INITS,
@@ -86,7 +86,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .context("--first-index + --inits overflows (hint: use smaller values)")?;
 
     let opts = LoadOptions { category: args.name.clone(), ..LoadOptions::default() };
-    let loaded = load_object(&args.object, &opts)?;
+    let loaded = super::load_object(&args.object, &opts)?;
     let object = prepare(loaded, &PrepareConfig::default())
         .with_context(|| format!("preparing {}", args.object.display()))?;
     let Some(part) = object.part_index(&args.part) else {

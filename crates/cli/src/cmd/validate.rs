@@ -13,7 +13,7 @@ use std::time::Instant;
 use anyhow::{bail, Context as _};
 use dexgrasp_format::GraspRecord;
 use dexgrasp_hand::HandModel;
-use dexgrasp_mesh::{load_object, prepare, LoadOptions, PrepareConfig, PreparedObject};
+use dexgrasp_mesh::{prepare, LoadOptions, PrepareConfig, PreparedObject};
 use dexgrasp_validate::{validate_records, Report, ValidateConfig};
 
 /// Arguments of `dexgrasp validate`.
@@ -41,7 +41,7 @@ pub struct Args {
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let opts = LoadOptions { category: args.name.clone(), ..LoadOptions::default() };
-    let object = prepare(load_object(&args.object, &opts)?, &PrepareConfig::default())
+    let object = prepare(super::load_object(&args.object, &opts)?, &PrepareConfig::default())
         .with_context(|| format!("preparing {}", args.object.display()))?;
     let hand = HandModel::builtin("shadow_right")?;
     let mut records = read_records(&args.grasps)?;

@@ -1,0 +1,266 @@
+//! The one-machine CLI end to end, as a user runs it: `dexgrasp inspect`, `hand`, `synth` and
+//! `validate` on the bundled example objects, their outputs checked against facts known without
+//! running them, and their bad-input paths (clear message, non-zero exit, no panic, nothing
+//! written).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+use dexgrasp_e2e::dexgrasp_binary;
+use serde_json::Value;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ sits in the repository").into()
+}
+
+fn example(name: &str) -> PathBuf {
+    repo().join("examples/objects").join(name).join("object.toml")
+}
+
+fn run(args: &[&str], stdin: Option<&str>) -> Output {
+    let mut command = Command::new(dexgrasp_binary());
+    command.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
+    command.stdin(if stdin.is_some() { Stdio::piped() } else { Stdio::null() });
+    let mut child = command.spawn().expect("dexgrasp runs");
+    if let Some(input) = stdin {
+        use std::io::Write as _;
+        child.stdin.take().expect("stdin").write_all(input.as_bytes()).expect("stdin written");
+    }
+    child.wait_with_output().expect("dexgrasp finishes")
+}
+
+fn ok_json(args: &[&str], stdin: Option<&str>) -> Value {
+    let out = run(args, stdin);
+    assert!(out.status.success(), "{args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+}
+
+/// A failed run: non-zero exit, no panic, and the stderr message for the caller to check.
+fn failure(args: &[&str]) -> String {
+    let out = run(args, None);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{args:?} should fail");
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{args:?} should give one error line: {stderr}");
+    stderr
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().expect("temporary paths are UTF-8")
+}
+
+#[test]
+fn inspect_finds_the_example_parts_and_their_categories() {
+    let expected = [
+        ("mug", &[("body", "shaft-like"), ("handle", "l-shaped")][..]),
+        ("hammer", &[("handle", "shaft-like"), ("head", "shaft-like")][..]),
+        ("pan", &[("bottom", "disk-like"), ("handle", "shaft-like")][..]),
+        ("pot", &[("body", "shaft-like"), ("lid", "lid-like"), ("knob", "lid-like")][..]),
+    ];
+    for (name, parts) in expected {
+        let report = ok_json(&["inspect", path(&example(name))], None);
+        assert_eq!(report["object"]["category"], name);
+        assert_eq!(report["object"]["watertight"], true, "{name}");
+        assert!(report["object"]["convex_pieces"].as_u64().unwrap_or(0) >= 1, "{name}");
+        let found: Vec<(String, String)> = report["parts"]
+            .as_array()
+            .expect("parts")
+            .iter()
+            .map(|p| {
+                (
+                    p["name"].as_str().unwrap_or_default().to_owned(),
+                    p["category"].as_str().unwrap_or_default().to_owned(),
+                )
+            })
+            .collect();
+        for (part, category) in parts {
+            assert!(
+                found.iter().any(|(n, c)| n == part && c == category),
+                "{name}: expected {part} {category}, found {found:?}"
+            );
+        }
+    }
+    // The hammer's handle is the 30 cm × 3 cm × 2.2 cm box the generator wrote (already within
+    // the normalised size range, so the scale is 1).
+    let hammer = ok_json(&["inspect", path(&example("hammer"))], None);
+    assert_eq!(hammer["object"]["transform"]["scale"], 1.0);
+    let handle = &hammer["parts"][0];
+    let extents: Vec<f64> =
+        handle["obb"]["extents"].as_array().unwrap().iter().filter_map(Value::as_f64).collect();
+    for (got, want) in extents.iter().zip([0.30, 0.03, 0.022]) {
+        assert!((got - want).abs() < 1e-6, "extents {extents:?}");
+    }
+}
+
+#[test]
+fn inspect_refuses_bad_meshes_with_a_clear_error() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cases: [(&str, &[u8]); 4] = [
+        ("empty.obj", b""),
+        ("garbage.obj", b"this is not a mesh\n\x00\x01\x02"),
+        ("nan.obj", b"v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n"),
+        // Binary STL behind an .obj extension: the content decides, and it disagrees.
+        ("liar.obj", &[0u8; 84]),
+    ];
+    for (name, bytes) in cases {
+        let file = dir.path().join(name);
+        std::fs::write(&file, bytes).expect("written");
+        let stderr = failure(&["inspect", path(&file)]);
+        assert!(stderr.contains(name), "{name}: the error should name the file: {stderr}");
+    }
+    let missing = dir.path().join("missing.obj");
+    failure(&["inspect", path(&missing)]);
+}
+
+#[test]
+fn hand_fk_puts_the_middle_phalanx_where_the_proximal_joint_turns_it() {
+    // rh_FFJ3 turns the index proximal phalanx (45 mm long, knuckle at (33, 0, 95) mm in the
+    // palm frame) about the palm's x axis; the middle phalanx's origin is at its far end:
+    // (0.033, −0.045·sin 0.5, 0.095 + 0.045·cos 0.5).
+    let fk = ok_json(&["hand", "fk"], Some(r#"{"joints": {"rh_FFJ3": 0.5}}"#));
+    let middle = fk["bodies"]
+        .as_array()
+        .expect("bodies")
+        .iter()
+        .find(|b| b["name"] == "rh_ffmiddle")
+        .expect("the index middle phalanx");
+    let pos: Vec<f64> =
+        middle["pos"].as_array().unwrap().iter().filter_map(Value::as_f64).collect();
+    let want = [0.033, -0.045 * 0.5f64.sin(), 0.095 + 0.045 * 0.5f64.cos()];
+    for (got, want) in pos.iter().zip(want) {
+        assert!((got - want).abs() < 1e-9, "rh_ffmiddle at {pos:?}, expected {want:?}");
+    }
+    let describe = ok_json(&["hand", "describe"], None);
+    assert_eq!(describe["num_joints"], 22);
+    assert_eq!(describe["joints"].as_array().map(Vec::len), Some(22));
+
+    let out = run(&["hand", "fk"], Some(r#"{"joints": {"rh_bogus": 0.5}}"#));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("rh_bogus") && stderr.contains("rh_FFJ3"), "{stderr}");
+}
+
+#[test]
+fn synth_errors_name_the_problem_and_write_nothing() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out.jsonl");
+    let hammer = example("hammer");
+    let base = ["synth", path(&hammer), "--inits", "2", "--iters", "5", "--out", path(&out)];
+
+    let mut args = base.to_vec();
+    args.extend(["--part", "blade", "--style", "wrap"]);
+    let stderr = failure(&args);
+    assert!(
+        stderr.contains("blade") && stderr.contains("handle") && stderr.contains("head"),
+        "{stderr}"
+    );
+
+    let mut args = base.to_vec();
+    args.extend(["--part", "handle", "--style", "claw"]);
+    let stderr = failure(&args);
+    assert!(stderr.contains("claw"), "{stderr}");
+    assert!(!out.exists(), "a refused run wrote {}", out.display());
+
+    let unwritable = dir.path().join("no/such/dir/out.jsonl");
+    let stderr = failure(&[
+        "synth",
+        path(&hammer),
+        "--part",
+        "handle",
+        "--style",
+        "wrap",
+        "--inits",
+        "2",
+        "--iters",
+        "5",
+        "--out",
+        path(&unwritable),
+    ]);
+    assert!(stderr.contains("out.jsonl"), "{stderr}");
+}
+
+#[test]
+fn synth_is_byte_identical_across_thread_counts_and_validate_reads_its_output() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let hammer = example("hammer");
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("t{threads}.jsonl"));
+        let args = [
+            "synth",
+            path(&hammer),
+            "--part",
+            "handle",
+            "--style",
+            "pinch",
+            "--inits",
+            "4",
+            "--iters",
+            "30",
+            "--seed",
+            "11",
+            "--threads",
+            threads,
+            "--out",
+            path(&out),
+        ];
+        let result = run(&args, None);
+        assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+        outputs.push(std::fs::read(&out).expect("output written"));
+    }
+    assert_eq!(outputs[0], outputs[1], "thread count changed the output");
+    let text = String::from_utf8(outputs[0].clone()).expect("UTF-8");
+    let records: Vec<Value> =
+        text.lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
+    assert_eq!(records.len(), 4);
+    for (i, r) in records.iter().enumerate() {
+        assert_eq!(r["schema"], 1);
+        assert_eq!(r["part"], "handle");
+        assert_eq!(r["style"], "pinch");
+        assert_eq!(r["seed"], 11);
+        assert_eq!(r["index"], i as u64);
+        assert_eq!(r["joints"].as_object().map(|j| j.len()), Some(22));
+        assert!(r["energy"]["total"].as_f64().is_some_and(f64::is_finite));
+    }
+
+    let validated = dir.path().join("validated.jsonl");
+    let report = dir.path().join("report.json");
+    let result = run(
+        &[
+            "validate",
+            path(&hammer),
+            "--grasps",
+            path(&dir.path().join("t1.jsonl")),
+            "--out",
+            path(&validated),
+            "--report",
+            path(&report),
+        ],
+        None,
+    );
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let lines: Vec<Value> = std::fs::read_to_string(&validated)
+        .expect("validated output")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON line"))
+        .collect();
+    assert_eq!(lines.len(), 4);
+    let mut rejected = 0;
+    for line in &lines {
+        let v = &line["validation"];
+        let valid = v["valid"].as_bool().expect("valid flag");
+        let reasons = v["reasons"].as_array().expect("reasons");
+        assert_eq!(valid, reasons.is_empty(), "{v}");
+        rejected += usize::from(!valid);
+        assert!(v["caption"]
+            .as_str()
+            .is_some_and(|c| c.starts_with("Grasp the handle of the hammer")));
+    }
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+    let text = report.to_string();
+    assert!(text.contains("handle") && text.contains("pinch"), "{text}");
+    // Every rejected candidate is counted under at least one reason.
+    assert!(rejected == 0 || text.contains("rejections") || text.contains("reasons"), "{text}");
+}
