@@ -134,6 +134,10 @@ pub struct GraspProblem<'a, F: ObjectField> {
     link_moment: Vec<Vector3<f64>>,
     centers: Vec<Point3<f64>>,
     center_samples: Vec<DistanceSample>,
+    // Broad phase (exact, see `LinkBound`): per-link bounds of the spheres, and the
+    // self-collision pairs grouped by link pair.
+    link_bounds: Vec<Option<LinkBound>>,
+    spen_groups: Vec<SpenGroup>,
     d_centers: Vec<Vector3<f64>>,
     d_spen: Vec<Vector3<f64>>,
 }
@@ -172,6 +176,8 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             forces: ForceSolution::ones(contacts.len()),
             link_force: vec![Vector3::zeros(); n_links],
             link_moment: vec![Vector3::zeros(); n_links],
+            link_bounds: link_bounds(hand, config.pen_allowance),
+            spen_groups: spen_groups(hand),
             centers: vec![Point3::origin(); spheres.len()],
             center_samples: vec![
                 DistanceSample { distance: 0.0, gradient: Vector3::zeros() };
@@ -287,19 +293,39 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         // E_pen and E_spen on the collision spheres.
         for (k, sphere) in self.hand.collision_spheres().iter().enumerate() {
             self.centers[k] = self.kin.link_in_world[sphere.link] * sphere.center_in_link;
-            let (distance, gradient) = self.field.distance_with_gradient(&self.centers[k]);
-            self.center_samples[k] = DistanceSample { distance, gradient };
+        }
+        for (link, bound) in self.link_bounds.iter().enumerate() {
+            let Some(bound) = bound else { continue };
+            let center = self.kin.link_in_world[link] * bound.center_in_link;
+            let clear = self.field.distance_with_gradient(&center).0 >= bound.clear_distance;
+            for &k in &bound.spheres {
+                self.center_samples[k] = if clear {
+                    DistanceSample { distance: f64::INFINITY, gradient: Vector3::zeros() }
+                } else {
+                    let (distance, gradient) = self.field.distance_with_gradient(&self.centers[k]);
+                    DistanceSample { distance, gradient }
+                };
+            }
         }
         let e_pen = penetration_energy(&self.center_samples, &self.pen_radii, &mut self.d_centers);
         let w_pen = c.w_reg * c.w_pen;
         let w_spen = c.w_reg * c.w_spen;
         self.d_spen.iter_mut().for_each(|d| *d = Vector3::zeros());
-        let e_spen = self_penetration_energy(
-            &self.centers,
-            &self.radii,
-            self.hand.self_collision_pairs(),
-            &mut self.d_spen,
-        );
+        let mut e_spen = 0.0;
+        for group in &self.spen_groups {
+            let (Some(a), Some(b)) =
+                (&self.link_bounds[group.links.0], &self.link_bounds[group.links.1])
+            else {
+                continue;
+            };
+            let ca = self.kin.link_in_world[group.links.0] * a.center_in_link;
+            let cb = self.kin.link_in_world[group.links.1] * b.center_in_link;
+            if (ca - cb).norm() >= a.reach + b.reach {
+                continue;
+            }
+            e_spen +=
+                self_penetration_energy(&self.centers, &self.radii, &group.pairs, &mut self.d_spen);
+        }
 
         // E_limit.
         let n_joints = self.hand.num_joints();
@@ -376,6 +402,72 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             grad[3 + a] += rotation[a];
         }
     }
+}
+
+/// Largest slope of the object field used to cull spheres: the trilinear interpolant of a
+/// 1-Lipschitz distance has each partial derivative bounded by 1, so its gradient norm is at
+/// most √3 (the exact query is 1-Lipschitz).
+const FIELD_LIPSCHITZ: f64 = 1.732_050_807_568_877_2;
+
+/// A bound of one link's collision spheres, for an exact broad phase. With `C` the centroid of
+/// the sphere centres, `reach = max_k (|c_k − C| + r_k)` encloses every sphere (two links whose
+/// reaches do not overlap have no overlapping sphere pair), and since the field `d` changes by at
+/// most `L·|c_k − C|` between `C` and a centre, `d(C) ≥ clear_distance =
+/// max_k (L·|c_k − C| + r_k) − allowance` means no sphere of the link counts in `E_pen`: its
+/// terms are skipped without changing the energy or its gradient.
+#[derive(Debug, Clone)]
+struct LinkBound {
+    center_in_link: Point3<f64>,
+    reach: f64,
+    clear_distance: f64,
+    spheres: Vec<usize>,
+}
+
+fn link_bounds(hand: &HandModel, allowance: f64) -> Vec<Option<LinkBound>> {
+    let spheres = hand.collision_spheres();
+    (0..hand.links().len())
+        .map(|link| {
+            let own: Vec<usize> = (0..spheres.len()).filter(|&k| spheres[k].link == link).collect();
+            if own.is_empty() {
+                return None;
+            }
+            let centroid =
+                own.iter().fold(Vector3::zeros(), |acc, &k| acc + spheres[k].center_in_link.coords)
+                    / own.len() as f64;
+            let center_in_link = Point3::from(centroid);
+            let mut reach: f64 = 0.0;
+            let mut clear: f64 = f64::NEG_INFINITY;
+            for &k in &own {
+                let offset = (spheres[k].center_in_link - center_in_link).norm();
+                reach = reach.max(offset + spheres[k].radius);
+                clear = clear.max(FIELD_LIPSCHITZ * offset + spheres[k].radius);
+            }
+            Some(LinkBound {
+                center_in_link,
+                reach,
+                clear_distance: clear - allowance,
+                spheres: own,
+            })
+        })
+        .collect()
+}
+
+/// The hand's self-collision sphere pairs of one link pair.
+#[derive(Debug, Clone)]
+struct SpenGroup {
+    links: (usize, usize),
+    pairs: Vec<(usize, usize)>,
+}
+
+fn spen_groups(hand: &HandModel) -> Vec<SpenGroup> {
+    let spheres = hand.collision_spheres();
+    let mut groups: std::collections::BTreeMap<(usize, usize), Vec<(usize, usize)>> =
+        std::collections::BTreeMap::new();
+    for &(a, b) in hand.self_collision_pairs() {
+        let (la, lb) = (spheres[a].link, spheres[b].link);
+        groups.entry((la.min(lb), la.max(lb))).or_default().push((a, b));
+    }
+    groups.into_iter().map(|(links, pairs)| SpenGroup { links, pairs }).collect()
 }
 
 impl<F: ObjectField> Objective for GraspProblem<'_, F> {

@@ -167,3 +167,81 @@ fn penetrating_and_self_colliding_poses_have_active_terms_and_correct_gradients(
     assert!(terms.spen > 0.0, "a closed fist self-collides: {terms:?}");
     check_gradient(&mut problem, &state, "fist in ball");
 }
+
+/// `E_pen` and `E_spen` by brute force: every sphere against the field, every pair.
+fn brute_force_pen_spen(
+    hand: &HandModel,
+    ball: &Ball,
+    state: &PoseState,
+    allowance: f64,
+) -> (f64, f64) {
+    let pose = dexgrasp_synth::to_pose(state);
+    let kin = hand.forward_kinematics(&pose);
+    let spheres = hand.collision_spheres();
+    let centers: Vec<Point3<f64>> =
+        spheres.iter().map(|s| kin.point_in_world(s.link, &s.center_in_link)).collect();
+    let pen = spheres
+        .iter()
+        .zip(&centers)
+        .map(|(s, c)| ((s.radius - allowance).max(0.0) - ball.distance_with_gradient(c).0).max(0.0))
+        .sum();
+    let spen = hand
+        .self_collision_pairs()
+        .iter()
+        .map(|&(a, b)| {
+            (spheres[a].radius + spheres[b].radius - (centers[a] - centers[b]).norm()).max(0.0)
+        })
+        .sum();
+    (pen, spen)
+}
+
+#[test]
+fn the_sphere_broad_phase_leaves_pen_and_spen_unchanged() {
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let ball = Ball { center: Point3::new(0.0, -0.05, 0.08), radius: 0.04 };
+    let barrier = BarrierField::new(&[], 0.02);
+    let config = EnergyConfig::default();
+    let mut problem = GraspProblem::new(
+        &hand,
+        hand.contact_candidates(Style::Wrap),
+        &ball,
+        &barrier,
+        ball.center,
+        &config,
+    )
+    .unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+    let (mut active_pen, mut active_spen) = (0, 0);
+    for _ in 0..300 {
+        // From open to fist, palm around the ball at varying depth.
+        let s: f64 = rng.gen_range(0.0..1.0);
+        let joints: Vec<f64> = hand
+            .joint_limits()
+            .iter()
+            .map(|(lo, hi)| lo + (s + rng.gen_range(-0.1..0.1)).clamp(0.0, 1.0) * (hi - lo))
+            .collect();
+        let state = PoseState {
+            translation: Vector3::new(
+                rng.gen_range(-0.03..0.03),
+                rng.gen_range(-0.03..0.03),
+                rng.gen_range(-0.03..0.03),
+            ),
+            rotation: UnitQuaternion::from_scaled_axis(Vector3::new(
+                rng.gen_range(-0.3..0.3),
+                rng.gen_range(-0.3..0.3),
+                rng.gen_range(-0.3..0.3),
+            )),
+            joints,
+        };
+        let terms = problem.terms(&state, true, None);
+        let (pen, spen) = brute_force_pen_spen(&hand, &ball, &state, config.pen_allowance);
+        assert!((terms.pen - pen).abs() <= 1e-12 * (1.0 + pen), "pen {} vs {pen}", terms.pen);
+        assert!((terms.spen - spen).abs() <= 1e-12 * (1.0 + spen), "spen {} vs {spen}", terms.spen);
+        active_pen += usize::from(pen > 0.0);
+        active_spen += usize::from(spen > 0.0);
+    }
+    assert!(
+        active_pen > 30 && active_spen > 30,
+        "poses exercise both terms: {active_pen}, {active_spen}"
+    );
+}
