@@ -45,7 +45,12 @@ pub struct EnergyConfig {
     /// Barrier threshold `d_thr`: samples of other parts farther than this from a fingertip
     /// cost nothing, metres.
     pub barrier_threshold: f64,
-    /// `τ_FC`: the QP force residual is used only below this (same units as `E_fc`).
+    /// `τ_FC`: the QP force residual is used only below this (same units as `E_fc`). The default
+    /// (10, above any residual of at most 7 unit contacts with lever arms under a metre) with
+    /// `τ_f = 0` always takes the QP branch: the plain DFC `‖Σ aᵢ‖` with unit forces on all of
+    /// a wrap's 7 contacts (palm included) cannot vanish for a hand around a handle, and its
+    /// gradient pulls the fingers apart. On the example handles the QP branch takes the quick
+    /// quality from 6/64 to 32/64 (`cargo run --release -p dexgrasp-synth --example tune`).
     pub tau_fc: f64,
     /// `τ_f`: ... and only when every force magnitude is at least this (forces are scaled so the
     /// largest is 1).
@@ -58,7 +63,7 @@ pub struct EnergyConfig {
 impl Default for EnergyConfig {
     fn default() -> Self {
         Self {
-            w_fc: 1.0,
+            w_fc: 10.0,
             w_bar: 500.0,
             w_dis: 100.0,
             w_reg: 1.0,
@@ -70,8 +75,8 @@ impl Default for EnergyConfig {
             w_palm: 1.0,
             palm_distance: 0.01,
             barrier_threshold: 0.02,
-            tau_fc: 0.3,
-            tau_f: 0.05,
+            tau_fc: 10.0,
+            tau_f: 0.0,
             fc_resolve_every: 1,
         }
     }
@@ -106,7 +111,7 @@ pub struct OptimConfig {
 impl Default for OptimConfig {
     fn default() -> Self {
         Self {
-            iterations: 200,
+            iterations: 700,
             lr_translation: 0.002,
             lr_rotation: 0.02,
             lr_joints: 0.04,

@@ -8,10 +8,11 @@
 //! gradient, and its momentum rides over the kinks. L-BFGS's curvature model breaks on exactly
 //! those kinks and switches (line searches stall), and DexGraspNet 1.0's annealed Langevin
 //! (MALA with RMSProp scaling) spends thousands of iterations on exploration per grasp — its
-//! 6000-step budget alone would cap us far below the target rate on two cores. Adam reaches a
-//! converged grasp in ~200 steps from the part-aware initial poses, which the paper's
-//! initialisation already places near the part, so most of the budget goes to refinement rather
-//! than search: that is the best valid-grasp yield per second of the three.
+//! 6000-step budget alone would cap us far below the target rate on two cores. Adam converges
+//! from the part-aware initial poses, which the paper's initialisation already places near the
+//! part, in a few hundred steps: the default 700 (quick quality on the hammer's handle, wrap:
+//! 200 steps 4/24, 500 steps 12/32, 700 steps 32/64, 1000 steps 34/64 at 30 % lower rate), so
+//! most of the budget goes to refinement rather than search.
 //!
 //! **Rotation on the manifold.** The gradient's rotation block is with respect to a world-frame
 //! increment `ω` applied as `R ← exp([ω]×) R` about the palm origin (the hand crate's Jacobian

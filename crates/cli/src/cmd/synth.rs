@@ -40,7 +40,7 @@ pub struct Args {
     /// Index of the first initial pose (for running one shard of a larger run).
     #[arg(long, default_value_t = 0)]
     pub first_index: u64,
-    /// Optimiser iterations per candidate (default: the configuration's, 200).
+    /// Optimiser iterations per candidate (default: the configuration's, 700).
     #[arg(long)]
     pub iters: Option<u32>,
     /// Seed of the run: with the index, it fixes each initial pose.
