@@ -142,6 +142,24 @@ fn total_gradient_matches_central_differences_on_a_ball() {
     assert_eq!(checked, 2 * 3 * 4 * (6 + hand.num_joints()));
 }
 
+/// A wrap grasp's energy on `ball`, torques about its centre.
+fn wrap_on_ball<'a>(
+    hand: &'a HandModel,
+    ball: &'a Ball,
+    barrier: &'a BarrierField,
+    config: &EnergyConfig,
+) -> GraspProblem<'a, Ball> {
+    GraspProblem::new(
+        hand,
+        hand.contact_candidates(Style::Wrap),
+        ball,
+        barrier,
+        ball.center,
+        config,
+    )
+    .unwrap()
+}
+
 #[test]
 fn penetrating_and_self_colliding_poses_have_active_terms_and_correct_gradients() {
     let hand = HandModel::builtin("shadow_right").unwrap();
@@ -149,15 +167,7 @@ fn penetrating_and_self_colliding_poses_have_active_terms_and_correct_gradients(
     let ball = Ball { center: Point3::new(0.0, -0.04, 0.07), radius: 0.035 };
     let barrier = BarrierField::new(&[], 0.02);
     let config = EnergyConfig::default();
-    let mut problem = GraspProblem::new(
-        &hand,
-        hand.contact_candidates(Style::Wrap),
-        &ball,
-        &barrier,
-        ball.center,
-        &config,
-    )
-    .unwrap();
+    let mut problem = wrap_on_ball(&hand, &ball, &barrier, &config);
     let joints: Vec<f64> =
         hand.joint_limits().iter().map(|(lo, hi)| lo + 0.93 * (hi - lo)).collect();
     let state =
@@ -201,15 +211,7 @@ fn the_sphere_broad_phase_leaves_pen_and_spen_unchanged() {
     let ball = Ball { center: Point3::new(0.0, -0.05, 0.08), radius: 0.04 };
     let barrier = BarrierField::new(&[], 0.02);
     let config = EnergyConfig::default();
-    let mut problem = GraspProblem::new(
-        &hand,
-        hand.contact_candidates(Style::Wrap),
-        &ball,
-        &barrier,
-        ball.center,
-        &config,
-    )
-    .unwrap();
+    let mut problem = wrap_on_ball(&hand, &ball, &barrier, &config);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
     let (mut active_pen, mut active_spen) = (0, 0);
     for _ in 0..300 {
