@@ -47,6 +47,16 @@ fn main() {
     let object = prepare(loaded, &PrepareConfig::default()).expect("example prepares");
     let part = object.part_index(part_name).expect("part");
 
+    if std::env::var_os("TUNE_HULLS").is_some() {
+        // How far the convex pieces the simulation uses reach outside the mesh.
+        let mut worst: f64 = 0.0;
+        for piece in &object.convex_pieces {
+            for v in &piece.vertices {
+                worst = worst.max(object.signed_distance(v));
+            }
+        }
+        println!("  convex pieces: {}, farthest hull vertex {:.2} mm outside the mesh", object.convex_pieces.len(), worst * 1e3);
+    }
     if std::env::var_os("TUNE_SPHERES").is_some() {
         // How far each contact point lies inside its own link's sphere proxy: the penetration the
         // proxy reports when that contact exactly touches the surface.
