@@ -7,10 +7,12 @@
 //! as the upload did). Paths of that folder never reach the output; error messages name the
 //! uploaded file instead.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use dexgrasp_format::ObjectTransform;
-use dexgrasp_mesh::{LoadOptions, MeshError, Obb, PreparedObject};
+use dexgrasp_mesh::{
+    LoadOptions, LoadedObject, Manifest, MeshError, Obb, PartSource, PreparedObject,
+};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use uuid::Uuid;
@@ -95,6 +97,13 @@ pub struct PrepareInput {
     /// Real size as a bounding-box diagonal, m.
     #[serde(default)]
     pub real_size: Option<f64>,
+    /// SHA-256 of the face order the labels were made for (an object manifest's
+    /// `parts.checksum`); refused at load if it does not match the mesh.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub labels_checksum: Option<String>,
+    /// The whole mesh is one part with this name (an object manifest's `source = "single"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub single_part: Option<String>,
     /// Sharding, seed and configuration (defaults when absent).
     #[serde(default)]
     pub options: ObjectOptions,
@@ -170,6 +179,12 @@ pub(crate) fn run(input: &PrepareInput, artifacts: &ArtifactSet) -> Result<JobOu
             "`face_labels` and `part_names` go together (hint: give both or neither)",
         ));
     }
+    let parts = UploadedParts {
+        labels: None,
+        labels_checksum: input.labels_checksum.clone(),
+        single_part: input.single_part.clone(),
+    };
+    parts.check().map_err(JobError::permanent)?;
     let object = load_and_prepare(input, artifacts, &config)?;
     let data = object.to_bytes();
     let artifact = Artifact::new(PREPARED_MEDIA_TYPE, data);
@@ -227,13 +242,12 @@ fn load_and_prepare(
     let mesh_path = write(&mesh_file_name(&input.mesh_file), &input.mesh)?;
     let labels = input.face_labels.as_deref().map(|d| write("face_labels.json", d)).transpose()?;
     let names = input.part_names.as_deref().map(|d| write("part_names.json", d)).transpose()?;
-    let options = LoadOptions {
-        labels,
-        part_names: names,
-        category: (!input.category.is_empty()).then(|| input.category.clone()),
-        real_size: input.real_size,
-        ..LoadOptions::default()
+    let parts = UploadedParts {
+        labels: labels.zip(names),
+        labels_checksum: input.labels_checksum.clone(),
+        single_part: input.single_part.clone(),
     };
+    let category = (!input.category.is_empty()).then(|| input.category.clone());
     let describe = |stage: &str, e: MeshError| {
         let dir_prefix = format!("{}/", dir.path().display());
         let message = e
@@ -248,9 +262,89 @@ fn load_and_prepare(
             _ => JobError::permanent(text),
         }
     };
-    let loaded =
-        dexgrasp_mesh::load_object(&mesh_path, &options).map_err(|e| describe("load", e))?;
+    let loaded = load_uploaded(&mesh_path, &parts, category, input.real_size, dir.path())
+        .map_err(|e| describe("load", e))?;
     dexgrasp_mesh::prepare(loaded, &config.prepare).map_err(|e| describe("prepare", e))
+}
+
+/// Where an uploaded object's parts come from when not from the mesh's own structure (OBJ
+/// groups, glTF nodes): what an object manifest's `[parts]` says, in upload terms.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct UploadedParts {
+    /// SAMesh per-face labels and their label → name map.
+    pub labels: Option<(PathBuf, PathBuf)>,
+    /// SHA-256 of the face order the labels were made for; needs `labels`.
+    pub labels_checksum: Option<String>,
+    /// The whole mesh is one part with this name; excludes `labels`.
+    pub single_part: Option<String>,
+}
+
+impl UploadedParts {
+    /// Refuses combinations that do not describe one part source (labels are checked by the
+    /// caller, which knows whether they were given).
+    pub fn check(&self) -> Result<(), String> {
+        if self.single_part.is_some() && self.labels_checksum.is_some() {
+            return Err("`single_part` and `labels_checksum` exclude each other (hint: a \
+                        checksum belongs to face labels)"
+                .into());
+        }
+        if self.single_part.as_deref().is_some_and(|n| n.trim().is_empty()) {
+            return Err("`single_part` must be a part name".into());
+        }
+        Ok(())
+    }
+}
+
+/// Loads an uploaded object the way the upload checks it and the prepare job reads it: the
+/// mesh with `parts`, the category and real size given. A single part or a labels checksum go
+/// through an object manifest written into `scratch` (`object.json`), so the mesh loader applies
+/// them exactly as it does for a manifest on disk.
+pub fn load_uploaded(
+    mesh: &Path,
+    parts: &UploadedParts,
+    category: Option<String>,
+    real_size: Option<f64>,
+    scratch: &Path,
+) -> Result<LoadedObject, MeshError> {
+    let options = LoadOptions { category, real_size, ..LoadOptions::default() };
+    let manifest_parts = match (&parts.labels, &parts.single_part, &parts.labels_checksum) {
+        (Some(_), Some(_), _) | (None, Some(_), Some(_)) => {
+            return Err(MeshError::Manifest {
+                path: mesh.to_path_buf(),
+                message: "a single part excludes face labels and a labels checksum".into(),
+            })
+        }
+        (None, Some(name), None) => Some(PartSource::Single { name: name.clone() }),
+        (Some((labels, names)), None, Some(checksum)) => Some(PartSource::Labels {
+            labels: absolute(labels),
+            names: absolute(names),
+            checksum: Some(checksum.clone()),
+        }),
+        (Some((labels, names)), None, None) => {
+            let options = LoadOptions {
+                labels: Some(labels.clone()),
+                part_names: Some(names.clone()),
+                ..options
+            };
+            return dexgrasp_mesh::load_object(mesh, &options);
+        }
+        (None, None, _) => None,
+    };
+    let Some(parts) = manifest_parts else {
+        return dexgrasp_mesh::load_object(mesh, &options);
+    };
+    let manifest = Manifest { category: None, mesh: absolute(mesh), real_size: None, parts };
+    let path = scratch.join("object.json");
+    let text = serde_json::to_vec(&manifest).map_err(|e| MeshError::Manifest {
+        path: path.clone(),
+        message: format!("cannot write the object manifest: {e}"),
+    })?;
+    std::fs::write(&path, text).map_err(|source| MeshError::Io { path: path.clone(), source })?;
+    dexgrasp_mesh::load_object(&path, &options)
+}
+
+fn absolute(path: &Path) -> PathBuf {
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
 /// `mesh.<ext>` with the uploaded file's extension (letters and digits only), so the loader
@@ -349,5 +443,43 @@ mod tests {
         assert_eq!(mesh_file_name("noext"), "mesh");
         assert_eq!(mesh_file_name("weird.o/bj"), "mesh");
         assert_eq!(mesh_file_name("a.b c"), "mesh");
+    }
+
+    fn mug() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/objects/mug/mug.obj")
+    }
+
+    #[test]
+    fn uploaded_parts_as_groups_a_single_part_or_checked_labels() {
+        let scratch = tempfile::tempdir().unwrap();
+        let load = |parts: &UploadedParts| {
+            load_uploaded(&mug(), parts, Some("cup".into()), Some(0.15), scratch.path())
+        };
+        let groups = load(&UploadedParts::default()).unwrap();
+        assert_eq!(groups.mesh.part_names, ["body", "handle"]);
+        assert_eq!(groups.category, "cup");
+
+        let single = UploadedParts { single_part: Some("whole".into()), ..Default::default() };
+        let loaded = load(&single).unwrap();
+        assert_eq!(loaded.mesh.part_names, ["whole"]);
+        assert_eq!((loaded.category.as_str(), loaded.real_size), ("cup", Some(0.15)));
+
+        // Labels with the mesh's own face-order checksum load; any other checksum is refused.
+        let faces = groups.mesh.faces.len();
+        let labels: serde_json::Map<String, serde_json::Value> =
+            (0..faces).map(|i| (i.to_string(), serde_json::json!(0))).collect();
+        let labels_path = scratch.path().join("labels.json");
+        let names_path = scratch.path().join("names.json");
+        std::fs::write(&labels_path, serde_json::to_vec(&labels).unwrap()).unwrap();
+        std::fs::write(&names_path, br#"{"0": "all"}"#).unwrap();
+        let checksum = groups.label_checksum.clone().unwrap();
+        let labelled = UploadedParts {
+            labels: Some((labels_path.clone(), names_path.clone())),
+            labels_checksum: Some(checksum),
+            single_part: None,
+        };
+        assert_eq!(load(&labelled).unwrap().mesh.part_names, ["all"]);
+        let wrong = UploadedParts { labels_checksum: Some("00".repeat(32)), ..labelled };
+        assert!(load(&wrong).is_err());
     }
 }

@@ -47,6 +47,8 @@ fn mug_job() -> (FollowUp, ArtifactSet) {
         face_labels: None,
         part_names: None,
         real_size: None,
+        labels_checksum: None,
+        single_part: None,
         options: ObjectOptions {
             styles: vec!["wrap".into(), "pinch".into()],
             inits_per_part: INITS,

@@ -145,6 +145,10 @@ pub struct ObjectFiles {
     pub part_names: Option<(String, Vec<u8>)>,
     /// Real size as a bounding-box diagonal, m.
     pub real_size: Option<f64>,
+    /// SHA-256 of the face order the labels were made for, if the source gave one.
+    pub labels_checksum: Option<String>,
+    /// The whole mesh is one part with this name (`source = "single"`).
+    pub single_part: Option<String>,
     /// Part names as the loader found them.
     pub parts: Vec<String>,
 }
@@ -216,6 +220,8 @@ pub fn object_batch(
             face_labels: labels.map(|d| d.to_hex()),
             part_names: names.map(|d| d.to_hex()),
             real_size: object.real_size,
+            labels_checksum: object.labels_checksum,
+            single_part: object.single_part,
             options: pipeline_options.clone(),
         };
         batch.jobs.push(new_job(prepare::job(&input), Some(id)));
@@ -244,8 +250,8 @@ pub fn object_batch(
 
 /// Reads an object folder with an `object.toml` (or `object.json`) manifest, as in
 /// `examples/objects/*` (format: `docs/objects.md`), and loads it once to check it and find its
-/// category and parts, as the upload does. Objects whose manifest takes its parts from
-/// `source = "single"` are refused (the prepare job takes groups or face labels).
+/// category and parts, as the upload does. Every part source is carried: groups, face labels
+/// (with their checksum) and `source = "single"`.
 pub fn read_object_folder(dir: &Path) -> Result<ObjectFiles, crate::CoordinatorError> {
     let bad = |message: String| {
         crate::CoordinatorError::InvalidInput(format!("object folder {}: {message}", dir.display()))
@@ -273,17 +279,17 @@ pub fn read_object_folder(dir: &Path) -> Result<ObjectFiles, crate::CoordinatorE
         Ok((file, bytes))
     };
     let (mesh_file, mesh) = read(&manifest.mesh_path(&manifest_path))?;
-    let (face_labels, part_names) =
-        match manifest.part_source(&manifest_path) {
-            dexgrasp_mesh::PartSource::Groups => (None, None),
-            dexgrasp_mesh::PartSource::Labels { labels, names, .. } => {
-                (Some(read(&labels)?), Some(read(&names)?))
-            }
-            dexgrasp_mesh::PartSource::Single { .. } => return Err(bad(
-                "parts `source = \"single\"` cannot be submitted (hint: use groups or face labels)"
-                    .into(),
-            )),
-        };
+    let (mut face_labels, mut part_names, mut labels_checksum, mut single_part) =
+        (None, None, None, None);
+    match manifest.part_source(&manifest_path) {
+        dexgrasp_mesh::PartSource::Groups => {}
+        dexgrasp_mesh::PartSource::Labels { labels, names, checksum } => {
+            face_labels = Some(read(&labels)?);
+            part_names = Some(read(&names)?);
+            labels_checksum = checksum;
+        }
+        dexgrasp_mesh::PartSource::Single { name } => single_part = Some(name),
+    }
     let name = dir
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
@@ -296,6 +302,8 @@ pub fn read_object_folder(dir: &Path) -> Result<ObjectFiles, crate::CoordinatorE
         face_labels,
         part_names,
         real_size: loaded.real_size,
+        labels_checksum,
+        single_part,
         parts: loaded.mesh.part_names,
     })
 }

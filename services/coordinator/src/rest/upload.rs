@@ -21,6 +21,7 @@ use std::path::{Component, Path as FsPath};
 use axum::extract::{Multipart, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
+use dexgrasp_pipeline::prepare::{load_uploaded, UploadedParts};
 use dexgrasp_pipeline::PipelineConfig;
 use dexgrasp_store::BatchOptions;
 use serde::Deserialize;
@@ -86,6 +87,28 @@ pub struct ManifestObject {
     /// Real size as a bounding-box diagonal, metres.
     #[serde(default)]
     pub real_size: Option<f64>,
+    /// SHA-256 (hex) of the face order the labels were made for (an object manifest's
+    /// `parts.checksum`); requires `face_labels`.
+    #[serde(default)]
+    pub labels_checksum: Option<String>,
+    /// The whole mesh is one part with this name (an object manifest's `source = "single"`);
+    /// excludes `face_labels`.
+    #[serde(default)]
+    pub single_part: Option<String>,
+}
+
+impl ManifestObject {
+    fn parts(&self, dir: &FsPath) -> UploadedParts {
+        UploadedParts {
+            labels: self
+                .face_labels
+                .as_ref()
+                .zip(self.part_names.as_ref())
+                .map(|(l, n)| (dir.join(l), dir.join(n))),
+            labels_checksum: self.labels_checksum.clone(),
+            single_part: self.single_part.clone(),
+        }
+    }
 }
 
 const STYLES: [&str; 2] = ["wrap", "pinch"];
@@ -225,6 +248,15 @@ fn check_references(
         if object.face_labels.is_some() != object.part_names.is_some() {
             problems.push(problem("`face_labels` and `part_names` go together".into()));
         }
+        if object.single_part.is_some() && object.face_labels.is_some() {
+            problems.push(problem("`single_part` and `face_labels` exclude each other".into()));
+        }
+        if object.labels_checksum.is_some() && object.face_labels.is_none() {
+            problems.push(problem("`labels_checksum` needs `face_labels`".into()));
+        }
+        if let Err(e) = object.parts(FsPath::new("")).check() {
+            problems.push(problem(e));
+        }
         for file in [Some(&object.mesh), object.face_labels.as_ref(), object.part_names.as_ref()]
             .into_iter()
             .flatten()
@@ -264,19 +296,28 @@ fn parse_objects(
         .objects
         .iter()
         .map(|object| {
-            let options = dexgrasp_mesh::LoadOptions {
-                labels: object.face_labels.as_ref().map(|f| dir.path().join(f)),
-                part_names: object.part_names.as_ref().map(|f| dir.path().join(f)),
-                category: object.category.clone(),
-                real_size: object.real_size,
-                ..dexgrasp_mesh::LoadOptions::default()
+            let scratch =
+                super::tempdir::TempDir::new().map_err(|e| format!("temporary directory: {e}"))?;
+            let mesh = dir.path().join(&object.mesh);
+            let parts = object.parts(dir.path());
+            let loaded = load_uploaded(
+                &mesh,
+                &parts,
+                object.category.clone(),
+                object.real_size,
+                scratch.path(),
+            );
+            // Messages name the uploaded files, not the temporary folders.
+            let strip = |text: String| {
+                text.replace(&format!("{}/", dir.path().display()), "")
+                    .replace(&format!("{}/", scratch.path().display()), "")
             };
-            dexgrasp_mesh::load_object(&dir.path().join(&object.mesh), &options)
+            loaded
                 .map(|loaded| Parsed {
                     category: loaded.category,
                     part_names: loaded.mesh.part_names,
                 })
-                .map_err(|e| e.to_string())
+                .map_err(|e| strip(e.to_string()))
         })
         .collect())
 }
@@ -355,6 +396,8 @@ async fn store_batch(
             face_labels: entry.face_labels.as_ref().map(file),
             part_names: entry.part_names.as_ref().map(file),
             real_size: entry.real_size,
+            labels_checksum: entry.labels_checksum.clone(),
+            single_part: entry.single_part.clone(),
             parts: parsed.part_names,
         })
         .collect();
