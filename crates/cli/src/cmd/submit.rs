@@ -2,16 +2,27 @@
 //! (`POST /v1/batches`, multipart: the manifest, then every file it names), optionally waiting
 //! for the batch to finish with a progress bar.
 //!
-//! With a directory, `DIR/manifest.json` is used when present; otherwise a manifest is made from
-//! the mesh files in the directory (one object per `*.obj|stl|ply|glb|gltf`, named by file stem,
-//! with `STEM.labels.json` / `STEM.parts.json` attached as face labels and part names when they
-//! exist). The manifest format is described in `docs/api.md`.
+//! What the input may be (the batch manifest format is in `docs/api.md`, object folders in
+//! `docs/objects.md`):
+//!
+//! - a batch manifest (`*.json` with an `objects` list), or a directory holding `manifest.json`;
+//!   its file names are relative to the manifest's folder;
+//! - an object folder (with `object.toml` or `object.json`), or that manifest file itself;
+//! - a folder of object folders, like `examples/objects/` (one object per subfolder, named by
+//!   the subfolder), plus any mesh files at its top (one object per `*.obj|stl|ply|glb|gltf`,
+//!   named by file stem, with `STEM.labels.json` / `STEM.parts.json` as face labels and part
+//!   names when they exist).
+//!
+//! An object manifest's part source travels with the object: groups, face labels with their
+//! checksum (`labels_checksum`), or one part (`single_part`). Objects' files are uploaded under
+//! `OBJECT/FILE`, so objects with equally named files do not collide.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::Context as _;
-use serde_json::{json, Value};
+use serde_json::{json, Map, Value};
 
 use super::status::{fetch_batch, is_terminal, job_progress, send, summarize, ServerArgs};
 
@@ -19,28 +30,37 @@ use super::status::{fetch_batch, is_terminal, job_progress, send, summarize, Ser
 const MESH_EXTENSIONS: [&str; 5] = ["obj", "stl", "ply", "glb", "gltf"];
 /// Manifest keys of an object entry that name files to upload.
 const FILE_KEYS: [&str; 3] = ["mesh", "face_labels", "part_names"];
+/// File names of an object folder's manifest, in order of preference.
+const OBJECT_MANIFESTS: [&str; 2] = ["object.toml", "object.json"];
 
 /// Arguments of `dexgrasp submit`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A directory of objects (with or without `manifest.json`) or a manifest file.
+    /// A batch manifest, an object folder (or its `object.toml`), or a folder of object folders.
     pub input: PathBuf,
-    /// Batch name (overrides the manifest's).
+    /// Batch name (overrides the manifest's; default: the folder's name).
     #[arg(long)]
     pub name: Option<String>,
-    /// Grasp styles (overrides the manifest's), e.g. `--style wrap --style pinch`.
-    #[arg(long = "style")]
+    /// Grasp styles, comma-separated or repeated (overrides the manifest's): `--styles wrap,pinch`.
+    #[arg(long = "styles", alias = "style", value_delimiter = ',')]
     pub styles: Vec<String>,
-    /// Initial poses per part and style (overrides the manifest's).
+    /// Initial poses per part and style (overrides the manifest's `inits_per_part`).
+    #[arg(long = "inits", alias = "initial-poses")]
+    pub inits: Option<u32>,
+    /// Initial poses per synthesis job (overrides the manifest's `shard_size`).
     #[arg(long)]
-    pub initial_poses: Option<u32>,
+    pub shard_size: Option<u32>,
     /// Synthesis seed (overrides the manifest's).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Scheduling priority; higher runs first (overrides the manifest's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub priority: Option<i32>,
-    /// Wait for the batch to finish, showing progress.
+    /// Pipeline configuration file, TOML or JSON (`hand`, `prepare`, `synth`, `validate`
+    /// sections; see docs/api.md); replaces the manifest's `config`.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Wait for the batch to finish, showing progress; exits non-zero unless it completes.
     #[arg(long)]
     pub wait: bool,
     /// Seconds between progress polls with `--wait`.
@@ -50,21 +70,26 @@ pub struct Args {
     pub server: ServerArgs,
 }
 
+/// What to upload: the batch manifest and, per file name it uses, the local file.
+#[derive(Debug, Default)]
+struct Upload {
+    manifest: Value,
+    files: BTreeMap<String, PathBuf>,
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let (mut manifest, base) = load_manifest(&args.input)?;
-    apply_overrides(&mut manifest, &args)?;
-    let files = referenced_files(&manifest)?;
+    let mut upload = plan(&args.input)?;
+    apply_overrides(&mut upload.manifest, &args)?;
 
     let mut form = reqwest::blocking::multipart::Form::new().part(
         "manifest",
-        reqwest::blocking::multipart::Part::text(serde_json::to_string(&manifest)?)
+        reqwest::blocking::multipart::Part::text(serde_json::to_string(&upload.manifest)?)
             .mime_str("application/json")?,
     );
-    for name in &files {
-        let path = base.join(name);
+    for (name, path) in &upload.files {
         let bytes =
-            std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
         form = form
             .part("file", reqwest::blocking::multipart::Part::bytes(bytes).file_name(name.clone()));
     }
@@ -77,8 +102,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let id = created["id"].as_str().map(str::to_owned).unwrap_or_else(|| created["id"].to_string());
     println!("{id}");
     eprintln!(
-        "submitted batch {id}: {} objects",
-        created["objects"].as_array().map_or(0, Vec::len)
+        "submitted batch {id}: {} objects, {} jobs",
+        created["objects"].as_array().map_or(0, Vec::len),
+        created["jobs"]
     );
 
     if args.wait {
@@ -114,18 +140,221 @@ fn wait_for(server: &ServerArgs, id: &str, poll: Duration) -> anyhow::Result<Val
     }
 }
 
-/// Reads the manifest (or makes one from a directory); returns it with the directory its file
-/// names are relative to.
-fn load_manifest(input: &Path) -> anyhow::Result<(Value, PathBuf)> {
+/// Works out what `input` is and what to upload for it.
+fn plan(input: &Path) -> anyhow::Result<Upload> {
+    let folder_name = |dir: &Path| {
+        std::fs::canonicalize(dir)
+            .ok()
+            .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .unwrap_or_else(|| "batch".into())
+    };
     if input.is_dir() {
         let manifest_path = input.join("manifest.json");
         if manifest_path.is_file() {
-            return Ok((read_json(&manifest_path)?, input.to_path_buf()));
+            return batch_manifest(&manifest_path, read_json(&manifest_path)?);
         }
-        return Ok((manifest_from_dir(input)?, input.to_path_buf()));
+        if let Some(object_manifest) = object_manifest_in(input) {
+            let mut upload = Upload::default();
+            let object = object_entry(&object_manifest, &folder_name(input), &mut upload.files)?;
+            upload.manifest = json!({ "name": folder_name(input), "objects": [object] });
+            return Ok(upload);
+        }
+        return folder_of_objects(input, &folder_name(input));
     }
-    let base = input.parent().map(Path::to_path_buf).unwrap_or_default();
-    Ok((read_json(input)?, base))
+    if !input.exists() {
+        anyhow::bail!(
+            "{} does not exist (hint: give a batch manifest, an object folder or a folder of \
+             object folders)",
+            input.display()
+        );
+    }
+    let extension = input.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let parent = input.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let is_object_manifest = match extension.as_deref() {
+        Some("toml") => true,
+        Some("json") => {
+            let json = read_json(input)?;
+            if json.get("objects").is_some() {
+                return batch_manifest(input, json);
+            }
+            true
+        }
+        _ => false,
+    };
+    let mut upload = Upload::default();
+    let object = if is_object_manifest {
+        object_entry(input, &folder_name(parent), &mut upload.files)?
+    } else {
+        mesh_entry(input, &mut upload.files)?
+    };
+    let name = object["name"].as_str().unwrap_or("batch").to_owned();
+    upload.manifest = json!({ "name": name, "objects": [object] });
+    Ok(upload)
+}
+
+/// The object manifest of `dir`, if it is an object folder.
+fn object_manifest_in(dir: &Path) -> Option<PathBuf> {
+    OBJECT_MANIFESTS.iter().map(|f| dir.join(f)).find(|p| p.is_file())
+}
+
+/// A batch manifest as given: its files are relative to its own folder.
+fn batch_manifest(path: &Path, manifest: Value) -> anyhow::Result<Upload> {
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let objects = manifest["objects"].as_array().with_context(|| {
+        format!("{}: no `objects` list (hint: see docs/api.md)", path.display())
+    })?;
+    let mut files = BTreeMap::new();
+    for object in objects {
+        for key in FILE_KEYS {
+            if let Some(name) = object.get(key).and_then(Value::as_str) {
+                files.insert(name.to_owned(), base.join(name));
+            }
+        }
+    }
+    Ok(Upload { manifest, files })
+}
+
+/// One object per object folder of `dir` (sorted by name), then one per mesh file at its top.
+fn folder_of_objects(dir: &Path, name: &str) -> anyhow::Result<Upload> {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot list {}", dir.display()))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    let mut upload = Upload::default();
+    let mut objects = Vec::new();
+    for path in &entries {
+        if path.is_dir() {
+            if let Some(manifest) = object_manifest_in(path) {
+                let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+                objects.push(object_entry(
+                    &manifest,
+                    &name.unwrap_or_default(),
+                    &mut upload.files,
+                )?);
+            }
+        }
+    }
+    for path in &entries {
+        let is_mesh = path.is_file()
+            && path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| MESH_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
+        if is_mesh {
+            objects.push(mesh_entry(path, &mut upload.files)?);
+        }
+    }
+    if objects.is_empty() {
+        anyhow::bail!(
+            "{} holds no manifest.json, no object folders (subfolders with {}) and no mesh files \
+             (hint: {} are recognised; see docs/objects.md)",
+            dir.display(),
+            OBJECT_MANIFESTS.join(" or "),
+            MESH_EXTENSIONS.join(", ")
+        );
+    }
+    upload.manifest = json!({ "name": name, "objects": objects });
+    Ok(upload)
+}
+
+/// Adds `path` to the upload under `OBJECT/FILE` (numbered if that name is taken by another
+/// file) and returns the name.
+fn add_file(
+    files: &mut BTreeMap<String, PathBuf>,
+    object: &str,
+    path: &Path,
+) -> anyhow::Result<String> {
+    let file = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .with_context(|| format!("{}: not a UTF-8 file name", path.display()))?;
+    let object = sanitize(object);
+    let mut name = format!("{object}/{file}");
+    let mut n = 1;
+    while files.get(&name).is_some_and(|p| p != path) {
+        n += 1;
+        name = format!("{object}/{n}/{file}");
+    }
+    files.insert(name.clone(), path.to_path_buf());
+    Ok(name)
+}
+
+/// An object name as a single safe path component.
+fn sanitize(name: &str) -> String {
+    let cleaned: String = name
+        .chars()
+        .map(|c| if c.is_alphanumeric() || "-_.".contains(c) { c } else { '_' })
+        .collect();
+    match cleaned.trim_matches('.') {
+        "" => "object".into(),
+        _ => cleaned,
+    }
+}
+
+/// The batch-manifest entry of an object folder's manifest (`object.toml` / `object.json`).
+fn object_entry(
+    manifest_path: &Path,
+    name: &str,
+    files: &mut BTreeMap<String, PathBuf>,
+) -> anyhow::Result<Value> {
+    let text = std::fs::read_to_string(manifest_path)
+        .with_context(|| format!("object `{name}`: cannot read {}", manifest_path.display()))?;
+    let is_json = manifest_path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let manifest: dexgrasp_mesh::Manifest = if is_json {
+        serde_json::from_str(&text).map_err(anyhow::Error::from)
+    } else {
+        toml::from_str(&text).map_err(anyhow::Error::from)
+    }
+    .with_context(|| {
+        format!(
+            "object `{name}`: {} is not a valid object manifest (hint: see docs/objects.md)",
+            manifest_path.display()
+        )
+    })?;
+    let mut entry = Map::new();
+    entry.insert("name".into(), json!(name));
+    entry.insert("mesh".into(), json!(add_file(files, name, &manifest.mesh_path(manifest_path))?));
+    if let Some(category) = &manifest.category {
+        entry.insert("category".into(), json!(category));
+    }
+    if let Some(size) = manifest.real_size {
+        entry.insert("real_size".into(), json!(size));
+    }
+    match manifest.part_source(manifest_path) {
+        dexgrasp_mesh::PartSource::Groups => {}
+        dexgrasp_mesh::PartSource::Single { name: part } => {
+            entry.insert("single_part".into(), json!(part));
+        }
+        dexgrasp_mesh::PartSource::Labels { labels, names, checksum } => {
+            entry.insert("face_labels".into(), json!(add_file(files, name, &labels)?));
+            entry.insert("part_names".into(), json!(add_file(files, name, &names)?));
+            if let Some(checksum) = checksum {
+                entry.insert("labels_checksum".into(), json!(checksum));
+            }
+        }
+    }
+    Ok(Value::Object(entry))
+}
+
+/// The batch-manifest entry of a bare mesh file, named by its stem, with `STEM.labels.json` /
+/// `STEM.parts.json` beside it as face labels and part names when both exist.
+fn mesh_entry(mesh: &Path, files: &mut BTreeMap<String, PathBuf>) -> anyhow::Result<Value> {
+    let stem = mesh
+        .file_stem()
+        .and_then(|n| n.to_str())
+        .with_context(|| format!("{}: not a UTF-8 file name", mesh.display()))?;
+    let mut entry = Map::new();
+    entry.insert("name".into(), json!(stem));
+    entry.insert("mesh".into(), json!(add_file(files, stem, mesh)?));
+    let dir = mesh.parent().unwrap_or(Path::new("."));
+    let labels = dir.join(format!("{stem}.labels.json"));
+    let names = dir.join(format!("{stem}.parts.json"));
+    if labels.is_file() && names.is_file() {
+        entry.insert("face_labels".into(), json!(add_file(files, stem, &labels)?));
+        entry.insert("part_names".into(), json!(add_file(files, stem, &names)?));
+    }
+    Ok(Value::Object(entry))
 }
 
 fn read_json(path: &Path) -> anyhow::Result<Value> {
@@ -139,40 +368,23 @@ fn read_json(path: &Path) -> anyhow::Result<Value> {
     })
 }
 
-/// One object per mesh file of `dir`, in file-name order.
-fn manifest_from_dir(dir: &Path) -> anyhow::Result<Value> {
-    let mut meshes: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("cannot list {}", dir.display()))?
-        .filter_map(|entry| entry.ok().map(|e| e.path()))
-        .filter(|path| {
-            path.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| MESH_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
-        })
-        .collect();
-    meshes.sort();
-    if meshes.is_empty() {
-        anyhow::bail!(
-            "{} holds no manifest.json and no mesh files (hint: {} are recognised)",
-            dir.display(),
-            MESH_EXTENSIONS.join(", ")
-        );
-    }
-    let mut objects = Vec::new();
-    for mesh in &meshes {
-        let file_name = mesh.file_name().and_then(|n| n.to_str()).context("non-UTF-8 file name")?;
-        let stem = mesh.file_stem().and_then(|n| n.to_str()).context("non-UTF-8 file name")?;
-        let mut object = json!({ "name": stem, "mesh": file_name });
-        for (key, suffix) in [("face_labels", "labels.json"), ("part_names", "parts.json")] {
-            let candidate = format!("{stem}.{suffix}");
-            if dir.join(&candidate).is_file() {
-                object[key] = Value::String(candidate);
-            }
-        }
-        objects.push(object);
-    }
-    let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("batch");
-    Ok(json!({ "name": name, "objects": objects }))
+/// A pipeline configuration file (TOML or JSON, by extension) as JSON.
+fn read_config(path: &Path) -> anyhow::Result<Value> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let is_toml = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let value = if is_toml {
+        toml::from_str::<Value>(&text).map_err(anyhow::Error::from)
+    } else {
+        serde_json::from_str::<Value>(&text).map_err(anyhow::Error::from)
+    };
+    value.with_context(|| {
+        format!(
+            "{} is not a valid pipeline configuration (hint: sections `hand`, `prepare`, `synth`, \
+             `validate`; see docs/api.md)",
+            path.display()
+        )
+    })
 }
 
 fn apply_overrides(manifest: &mut Value, args: &Args) -> anyhow::Result<()> {
@@ -185,32 +397,117 @@ fn apply_overrides(manifest: &mut Value, args: &Args) -> anyhow::Result<()> {
     if !args.styles.is_empty() {
         options.insert("styles".into(), json!(args.styles));
     }
-    if let Some(n) = args.initial_poses {
-        options.insert("inits_per_part".into(), json!(n));
+    for (key, value) in [
+        ("inits_per_part", args.inits.map(|n| json!(n))),
+        ("shard_size", args.shard_size.map(|n| json!(n))),
+        ("seed", args.seed.map(|n| json!(n))),
+        ("priority", args.priority.map(|n| json!(n))),
+    ] {
+        if let Some(value) = value {
+            options.insert(key.into(), value);
+        }
     }
-    if let Some(seed) = args.seed {
-        options.insert("seed".into(), json!(seed));
-    }
-    if let Some(priority) = args.priority {
-        options.insert("priority".into(), json!(priority));
+    if let Some(path) = &args.config {
+        options.insert("config".into(), read_config(path)?);
     }
     Ok(())
 }
 
-/// The distinct file names the manifest's objects refer to, in order of first mention.
-fn referenced_files(manifest: &Value) -> anyhow::Result<Vec<String>> {
-    let objects = manifest["objects"]
-        .as_array()
-        .context("the manifest has no `objects` list (hint: see docs/api.md)")?;
-    let mut files: Vec<String> = Vec::new();
-    for object in objects {
-        for key in FILE_KEYS {
-            if let Some(name) = object.get(key).and_then(Value::as_str) {
-                if !files.iter().any(|f| f == name) {
-                    files.push(name.to_owned());
-                }
-            }
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn examples() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/objects")
+    }
+
+    #[test]
+    fn a_folder_of_object_folders_is_one_object_per_subfolder() {
+        let upload = plan(&examples()).unwrap();
+        assert_eq!(upload.manifest["name"], "objects");
+        let names: Vec<&str> = upload.manifest["objects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| o["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, ["bottle", "hammer", "mug", "pan", "pot"]);
+        let mug = &upload.manifest["objects"][2];
+        assert_eq!(mug["mesh"], "mug/mug.obj");
+        assert_eq!(mug["category"], "mug");
+        assert_eq!(upload.files["mug/mug.obj"], examples().join("mug/mug.obj"));
+        assert_eq!(upload.files.len(), 5);
+    }
+
+    #[test]
+    fn an_object_folder_or_its_manifest_is_one_object() {
+        for input in [examples().join("hammer"), examples().join("hammer/object.toml")] {
+            let upload = plan(&input).unwrap();
+            assert_eq!(upload.manifest["objects"].as_array().unwrap().len(), 1, "{input:?}");
+            assert_eq!(upload.manifest["objects"][0]["name"], "hammer");
+            assert_eq!(upload.manifest["objects"][0]["mesh"], "hammer/hammer.obj");
         }
     }
-    Ok(files)
+
+    #[test]
+    fn part_sources_travel_with_the_object() {
+        let dir = tempfile::tempdir().unwrap();
+        let make = |name: &str, manifest: &str| {
+            let folder = dir.path().join(name);
+            std::fs::create_dir(&folder).unwrap();
+            std::fs::write(folder.join("object.toml"), manifest).unwrap();
+            std::fs::write(folder.join("m.obj"), "v 0 0 0\n").unwrap();
+            std::fs::write(folder.join("l.json"), "{}").unwrap();
+            std::fs::write(folder.join("n.json"), "{}").unwrap();
+        };
+        make(
+            "a",
+            "mesh = \"m.obj\"\nreal_size = 0.2\n[parts]\nsource = \"single\"\nname = \"all\"\n",
+        );
+        make(
+            "b",
+            "mesh = \"m.obj\"\n[parts]\nsource = \"labels\"\nlabels = \"l.json\"\nnames = \
+             \"n.json\"\nchecksum = \"abc\"\n",
+        );
+        let upload = plan(dir.path()).unwrap();
+        let objects = upload.manifest["objects"].as_array().unwrap();
+        assert_eq!(objects[0]["single_part"], "all");
+        assert_eq!(objects[0]["real_size"], 0.2);
+        assert_eq!(objects[1]["face_labels"], "b/l.json");
+        assert_eq!(objects[1]["part_names"], "b/n.json");
+        assert_eq!(objects[1]["labels_checksum"], "abc");
+        // Same file names in two objects stay apart.
+        assert_eq!(objects[0]["mesh"], "a/m.obj");
+        assert_eq!(objects[1]["mesh"], "b/m.obj");
+    }
+
+    #[test]
+    fn options_override_the_manifest() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = dir.path().join("tiny.toml");
+        std::fs::write(&config, "[synth.optim]\niterations = 5\n").unwrap();
+        let args = Args {
+            input: examples(),
+            name: Some("n".into()),
+            styles: vec!["wrap".into()],
+            inits: Some(4),
+            shard_size: Some(2),
+            seed: Some(9),
+            priority: Some(-1),
+            config: Some(config),
+            wait: false,
+            poll_secs: 1,
+            server: ServerArgs { server: String::new(), token: None, timeout_secs: 1 },
+        };
+        let mut manifest =
+            json!({"name": "x", "options": {"seed": 1, "max_attempts": 2}, "objects": []});
+        apply_overrides(&mut manifest, &args).unwrap();
+        assert_eq!(
+            manifest["options"],
+            json!({"styles": ["wrap"], "inits_per_part": 4, "shard_size": 2, "seed": 9,
+                   "priority": -1, "max_attempts": 2,
+                   "config": {"synth": {"optim": {"iterations": 5}}}})
+        );
+        assert_eq!(manifest["name"], "n");
+    }
 }
