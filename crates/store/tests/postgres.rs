@@ -44,7 +44,7 @@ async fn grasp_columns_mirror_the_record() {
 
     let rows = sqlx::query(
         "SELECT category, part, style, q1, pen_mm, spen_mm, contact_fingers, caption, seed,
-                init_index, valid, record->>'part', object_id, batch_id, job_id
+                init_index, valid, record::jsonb->>'part', object_id, batch_id, job_id
          FROM grasps ORDER BY init_index",
     )
     .fetch_all(db.pool())

@@ -1,5 +1,6 @@
 //! Bulk grasp ingestion: one `INSERT … SELECT FROM UNNEST(arrays)` per completion, idempotent
-//! on `(object, part, style, seed, init_index)`.
+//! on `(object, part, style, seed, init_index)`. The record is stored as the text serde_json
+//! wrote (migration 0003): no server-side JSON parse on the ingest path.
 
 use dexgrasp_format::GraspRecord;
 use sqlx::PgConnection;
@@ -67,7 +68,7 @@ pub(super) async fn insert_grasps(
                              contact_fingers, caption, seed, init_index, valid, record)
          SELECT $1, $2, $3,
                 COALESCE(NULLIF(t.c, ''), o.category), t.p, t.s, t.q, t.pe, t.sp,
-                string_to_array(t.f, E'\\x1f'), t.cap, t.sd, t.ix, t.v, t.r::jsonb
+                string_to_array(t.f, E'\\x1f'), t.cap, t.sd, t.ix, t.v, t.r
          FROM UNNEST($4::text[], $5::text[], $6::text[], $7::float8[], $8::float8[], $9::float8[],
                      $10::text[], $11::text[], $12::bigint[], $13::bigint[], $14::bool[], $15::text[])
               AS t(c, p, s, q, pe, sp, f, cap, sd, ix, v, r)

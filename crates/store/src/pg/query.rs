@@ -97,8 +97,8 @@ impl PgStore {
         rows.iter()
             .map(|row| {
                 let id: i64 = row.try_get(0)?;
-                let record: serde_json::Value = row.try_get(1)?;
-                let record = serde_json::from_value(record)
+                let record: String = row.try_get(1)?;
+                let record = serde_json::from_str(&record)
                     .map_err(|e| StoreError::Corrupt(format!("grasp {id}: {e}")))?;
                 Ok(StoredGrasp { id, object_id, record })
             })

@@ -1,6 +1,6 @@
 //! Grasps by filter, in id order, one keyset page at a time; one grasp by id.
 //!
-//! The record is read as the text of its `jsonb` column and handed on unparsed: pages and exports
+//! The record is read as the text it was stored as (byte for byte) and handed on unparsed: pages and exports
 //! are assembled without a JSON round trip (see [`GraspRow::api_json`]).
 
 use sqlx::{PgPool, Postgres, QueryBuilder, Row};
@@ -127,7 +127,7 @@ async fn grasp_page_unbounded(
     limit: i64,
 ) -> Result<Vec<GraspRow>, StoreError> {
     let mut query = QueryBuilder::<Postgres>::new(
-        "SELECT id, object_id, batch_id, record::text AS record FROM grasps WHERE true",
+        "SELECT id, object_id, batch_id, record FROM grasps WHERE true",
     );
     push_filter(&mut query, filter);
     if let Some(after) = after {
@@ -140,12 +140,10 @@ async fn grasp_page_unbounded(
 
 /// The grasp with this id, if stored.
 pub async fn grasp_by_id(pool: &PgPool, id: i64) -> Result<Option<GraspRow>, StoreError> {
-    let row = sqlx::query(
-        "SELECT id, object_id, batch_id, record::text AS record FROM grasps WHERE id = $1",
-    )
-    .bind(id)
-    .fetch_optional(pool)
-    .await?;
+    let row = sqlx::query("SELECT id, object_id, batch_id, record FROM grasps WHERE id = $1")
+        .bind(id)
+        .fetch_optional(pool)
+        .await?;
     row.as_ref().map(row_of).transpose()
 }
 
