@@ -55,7 +55,11 @@ fn main() {
                 worst = worst.max(object.signed_distance(v));
             }
         }
-        println!("  convex pieces: {}, farthest hull vertex {:.2} mm outside the mesh", object.convex_pieces.len(), worst * 1e3);
+        println!(
+            "  convex pieces: {}, farthest hull vertex {:.2} mm outside the mesh",
+            object.convex_pieces.len(),
+            worst * 1e3
+        );
     }
     if std::env::var_os("TUNE_SPHERES").is_some() {
         // How far each contact point lies inside its own link's sphere proxy: the penetration the
