@@ -59,11 +59,21 @@ pub fn completion(
     result: &serde_json::Value,
     artifacts: Vec<NewArtifact>,
 ) -> Result<Completion, CompletionError> {
-    let kind: JobKind = job
-        .kind
+    completion_of(&job.kind, &job.payload, result, artifacts)
+}
+
+/// The completion of a job of `kind` with input `payload` whose worker reported `result` and
+/// uploaded `artifacts`.
+pub fn completion_of(
+    kind: &str,
+    payload: &serde_json::Value,
+    result: &serde_json::Value,
+    artifacts: Vec<NewArtifact>,
+) -> Result<Completion, CompletionError> {
+    let kind: JobKind = kind
         .parse()
         .map_err(|e: dexgrasp_pipeline::JobError| CompletionError::BadResult(e.message))?;
-    let effects = dexgrasp_pipeline::expand(kind, &job.payload, result)
+    let effects = dexgrasp_pipeline::expand(kind, payload, result)
         .map_err(|e| CompletionError::BadResult(e.message))?;
     into_completion(effects, artifacts)
 }

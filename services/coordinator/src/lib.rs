@@ -19,6 +19,7 @@
 pub mod completion;
 pub mod config;
 pub mod error;
+pub mod leases;
 pub mod loops;
 pub mod metrics;
 pub mod rest;

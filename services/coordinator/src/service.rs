@@ -6,6 +6,7 @@
 //! the server wraps the service in.
 
 use std::pin::Pin;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use dexgrasp_proto::v1::worker_service_server::WorkerService;
@@ -24,6 +25,7 @@ use tracing::{debug, info, warn};
 
 use crate::completion::{self, CompletionError};
 use crate::error::store_status;
+use crate::leases::Leased;
 use crate::AppState;
 
 /// The gRPC service; wrap it with [`dexgrasp_proto::auth::RequireBearer`].
@@ -86,6 +88,11 @@ impl WorkerService for WorkerGrpc {
             self.state.metrics.leases_granted.with_label_values(&[job.kind.as_str()]).inc();
             let payload =
                 serde_json::to_vec(&job.payload).map_err(|e| Status::internal(e.to_string()))?;
+            self.state.leases.insert(
+                job.lease,
+                Leased { kind: job.kind.clone(), payload: Arc::new(job.payload) },
+                config.lease_duration,
+            );
             jobs.push(LeasedJob {
                 lease: Some(LeaseRef { job_id: job.lease.job_id, attempt: job.lease.attempt }),
                 kind: job.kind,
@@ -144,21 +151,34 @@ impl WorkerService for WorkerGrpc {
         let rejected = || {
             Response::new(CompleteResponse { accepted: false, jobs_created: 0, grasps_stored: 0 })
         };
-        let Some(job) = self.state.store.job(lease.job_id).await.map_err(|e| store_status(&e))?
-        else {
-            return Err(Status::not_found(format!("job {} does not exist", lease.job_id)));
+        let job = match self.state.leases.take(lease) {
+            Some(leased) => leased,
+            None => {
+                let Some(job) =
+                    self.state.store.job(lease.job_id).await.map_err(|e| store_status(&e))?
+                else {
+                    return Err(Status::not_found(format!("job {} does not exist", lease.job_id)));
+                };
+                // Cheap early answer for a stale lease; the store's fenced completion is the
+                // real guard.
+                if job.attempt != lease.attempt || job.state != dexgrasp_store::JobState::Running {
+                    self.state.metrics.stale_reports.with_label_values(&["complete"]).inc();
+                    info!(job = lease.job_id, attempt = lease.attempt, current = job.attempt, state = %job.state, "stale completion dropped");
+                    return Ok(rejected());
+                }
+                Leased { kind: job.kind, payload: Arc::new(job.payload) }
+            }
         };
-        // Cheap early answer for a stale lease; the store's fenced completion is the real guard.
-        if job.attempt != lease.attempt || job.state != dexgrasp_store::JobState::Running {
-            self.state.metrics.stale_reports.with_label_values(&["complete"]).inc();
-            info!(job = lease.job_id, attempt = lease.attempt, current = job.attempt, state = %job.state, "stale completion dropped");
-            return Ok(rejected());
-        }
         let artifacts = completion::artifacts(request.artifacts)
             .map_err(|e| Status::invalid_argument(e.to_string()))?;
         let result: serde_json::Value = serde_json::from_slice(&request.result)
             .map_err(|e| Status::invalid_argument(format!("result is not JSON: {e}")))?;
-        let completion = match completion::completion(&job, &result, artifacts) {
+        let completion = match completion::completion_of(
+            &job.kind,
+            &job.payload,
+            &result,
+            artifacts,
+        ) {
             Ok(c) => c,
             Err(CompletionError::BadResult(message)) => {
                 // The worker ran the job but its output does not fit: record it as a failure so
@@ -205,9 +225,14 @@ impl WorkerService for WorkerGrpc {
     async fn fail(&self, request: Request<FailRequest>) -> Result<Response<FailResponse>, Status> {
         let request = request.into_inner();
         let lease = lease_of(request.lease)?;
-        let kind = match self.state.store.job(lease.job_id).await.map_err(|e| store_status(&e))? {
-            Some(job) => job.kind,
-            None => return Err(Status::not_found(format!("job {} does not exist", lease.job_id))),
+        let kind = match self.state.leases.take(lease) {
+            Some(leased) => leased.kind,
+            None => match self.state.store.job(lease.job_id).await.map_err(|e| store_status(&e))? {
+                Some(job) => job.kind,
+                None => {
+                    return Err(Status::not_found(format!("job {} does not exist", lease.job_id)))
+                }
+            },
         };
         let failure = Failure { message: request.error, retryable: request.retryable };
         let outcome = self.state.store.fail(lease, failure).await.map_err(|e| store_status(&e))?;
@@ -238,6 +263,7 @@ impl WorkerService for WorkerGrpc {
         let mut released = 0;
         for lease in request.leases {
             let lease = Lease { job_id: lease.job_id, attempt: lease.attempt };
+            self.state.leases.take(lease);
             match self.state.store.release(lease).await.map_err(|e| store_status(&e))? {
                 ReleaseOutcome::Released => released += 1,
                 ReleaseOutcome::Rejected(_) => {

@@ -5,7 +5,11 @@ use std::sync::Arc;
 
 use dexgrasp_store::{PgPool, Store};
 
+use crate::leases::LeaseCache;
 use crate::metrics::Metrics;
+
+/// Leases the coordinator remembers at most (each holds its job's payload, a few kB at most).
+const LEASE_CACHE_CAPACITY: usize = 100_000;
 use crate::CoordinatorConfig;
 
 /// Shared by the gRPC service, the REST router and the background loops. Cheap to clone.
@@ -19,6 +23,8 @@ pub struct AppState {
     pub config: Arc<CoordinatorConfig>,
     /// Prometheus metrics (render with [`Metrics::render`]).
     pub metrics: Arc<Metrics>,
+    /// Leases granted here, with their jobs' kind and payload (spares a read per report).
+    pub leases: Arc<LeaseCache>,
     draining: Arc<AtomicBool>,
 }
 
@@ -30,6 +36,7 @@ impl AppState {
             pool,
             config: Arc::new(config),
             metrics: Arc::new(Metrics::new()),
+            leases: Arc::new(LeaseCache::new(LEASE_CACHE_CAPACITY)),
             draining: Arc::new(AtomicBool::new(false)),
         }
     }
