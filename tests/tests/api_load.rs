@@ -93,7 +93,9 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
         .unwrap();
     let batch = created["id"].as_str().expect("batch id").to_owned();
 
-    // Grasps: object i % 4, style alternating, q1 in [0, 0.1), pen in [0, 5) mm.
+    // Grasps: object g % 4, style (g / 4) % 2 (independent of the object, so the filtered
+    // selection below is an eighth of the rows times the q1 share), q1 in [0, 0.1), pen in
+    // [0, 5) mm.
     let record = json!({"schema": 1, "hand": "shadow_right", "part": "body", "seed": 1,
         "wrist": {"translation": [0.0, 0.0, 0.1], "quat_wxyz": [1.0, 0.0, 0.0, 0.0]},
         "joints": {"rh_FFJ1": 0.1, "rh_FFJ2": 0.2, "rh_FFJ3": 0.3, "rh_FFJ4": 0.0,
@@ -104,10 +106,10 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
         "WITH o AS (SELECT id, category, row_number() OVER (ORDER BY name) - 1 AS k FROM objects WHERE batch_id = $1) \
          INSERT INTO grasps (object_id, batch_id, category, part, style, q1, pen_mm, spen_mm, \
                              contact_fingers, caption, seed, init_index, valid, record) \
-         SELECT o.id, $1, o.category, 'body', CASE WHEN g % 2 = 0 THEN 'wrap' ELSE 'pinch' END, \
+         SELECT o.id, $1, o.category, 'body', CASE WHEN (g / 4) % 2 = 0 THEN 'wrap' ELSE 'pinch' END, \
                 (g % 100) / 1000.0, (g % 50) / 10.0, 0.0, ARRAY['thumb', 'index'], '', 1, g, true, \
                 $2::jsonb || jsonb_build_object('object', o.category, 'index', g, \
-                    'style', CASE WHEN g % 2 = 0 THEN 'wrap' ELSE 'pinch' END) \
+                    'style', CASE WHEN (g / 4) % 2 = 0 THEN 'wrap' ELSE 'pinch' END) \
          FROM generate_series(0, $3 - 1) AS g JOIN o ON o.k = g % 4",
     )
     .bind(uuid::Uuid::parse_str(&batch).unwrap())
