@@ -264,3 +264,49 @@ fn synth_is_byte_identical_across_thread_counts_and_validate_reads_its_output() 
     // Every rejected candidate is counted under at least one reason.
     assert!(rejected == 0 || text.contains("rejections") || text.contains("reasons"), "{text}");
 }
+
+#[test]
+fn synth_with_validate_prints_the_report_table_as_the_readme_shows() {
+    // The README's main command, with a small budget.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("hammer_handle_wrap.jsonl");
+    let report = dir.path().join("report.json");
+    let hammer = example("hammer");
+    let result = run(
+        &[
+            "synth",
+            path(&hammer),
+            "--part",
+            "handle",
+            "--style",
+            "wrap",
+            "--inits",
+            "3",
+            "--iters",
+            "20",
+            "--seed",
+            "1",
+            "--validate",
+            "--report",
+            path(&report),
+            "--out",
+            path(&out),
+        ],
+        None,
+    );
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    assert!(stdout.contains("yield") && stdout.contains("hammer"), "no report table: {stdout}");
+    assert!(stdout.contains(path(&out)), "the output path is not named: {stdout}");
+    let lines = std::fs::read_to_string(&out).expect("records written");
+    assert_eq!(lines.lines().count(), 3);
+    for line in lines.lines() {
+        let record: Value = serde_json::from_str(line).expect("JSON line");
+        assert!(record["validation"]["valid"].is_boolean(), "{record}");
+        assert!(record["validation"]["pregrasp"].as_object().is_some_and(|m| m.len() == 22));
+        assert!(record["validation"]["squeeze"].as_object().is_some_and(|m| m.len() == 22));
+    }
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+    assert!(report.to_string().contains("handle"), "{report}");
+}
