@@ -114,17 +114,28 @@ fn decode_batch_key(key: &str) -> ApiResult<(DateTime<Utc>, Uuid)> {
     Ok((at, Uuid::parse_str(id).map_err(|_| invalid())?))
 }
 
+/// The batch `id` names, after the token check: 404 for a malformed or unknown id.
+async fn authorised_batch(
+    ctx: &ApiContext,
+    headers: &HeaderMap,
+    access: Access,
+    id: &str,
+) -> ApiResult<(Uuid, BatchProgress)> {
+    check(&ctx.config, headers, access)?;
+    let id = parse_uuid("batch", id)?;
+    let progress = read::batch_progress(&ctx.pool, id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("batch", id))?;
+    Ok((id, progress))
+}
+
 /// `GET /v1/batches/{id}`: progress.
 pub async fn show(
     State(ctx): State<ApiContext>,
     headers: HeaderMap,
     Path(id): Path<String>,
 ) -> ApiResult<Json<Value>> {
-    check(&ctx.config, &headers, Access::Read)?;
-    let id = parse_uuid("batch", &id)?;
-    let progress = read::batch_progress(&ctx.pool, id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("batch", id))?;
+    let (_, progress) = authorised_batch(&ctx, &headers, Access::Read, &id).await?;
     Ok(Json(progress_json(&progress)))
 }
 
@@ -135,11 +146,7 @@ pub async fn cancel(
     headers: HeaderMap,
     Path(id): Path<String>,
 ) -> ApiResult<Json<Value>> {
-    check(&ctx.config, &headers, Access::Operator)?;
-    let id = parse_uuid("batch", &id)?;
-    let progress = read::batch_progress(&ctx.pool, id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("batch", id))?;
+    let (id, progress) = authorised_batch(&ctx, &headers, Access::Operator, &id).await?;
     if matches!(progress.batch.state.as_str(), "completed" | "completed_with_errors") {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
@@ -162,11 +169,7 @@ pub async fn requeue(
     headers: HeaderMap,
     Path(id): Path<String>,
 ) -> ApiResult<Json<Value>> {
-    check(&ctx.config, &headers, Access::Operator)?;
-    let id = parse_uuid("batch", &id)?;
-    let progress = read::batch_progress(&ctx.pool, id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("batch", id))?;
+    let (id, progress) = authorised_batch(&ctx, &headers, Access::Operator, &id).await?;
     if progress.batch.state == "cancelled" {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
