@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use dexgrasp_hand::{HandModel, Style};
 use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig};
-use dexgrasp_synth::quality::assess;
+use dexgrasp_synth::quality::{assess, QualityCounts};
 use dexgrasp_synth::{synthesize, to_state, SynthConfig, SynthSetup};
 
 fn main() {
@@ -59,12 +59,9 @@ fn main() {
             let seconds = began.elapsed().as_secs_f64();
             let checks: Vec<_> =
                 candidates.iter().map(|c| assess(&object, &hand, part, style, &c.pose)).collect();
-            let pass = checks.iter().filter(|q| q.passes()).count();
-            let tips = checks.iter().filter(|q| q.max_tip_distance <= 0.005).count();
-            let pen = checks.iter().filter(|q| q.max_penetration < 0.003).count();
-            let other = checks.iter().filter(|q| !q.touches_other_part).count();
+            let counts = QualityCounts::of(&checks);
             println!(
-                "{name}/{part_name} ({}) {style}: eval {eval_us:.2} us; {inits} candidates in {seconds:.2} s = {:.1}/s on {threads} threads; pass {pass}/{inits} (tips {tips}, pen {pen}, no-other {other})",
+                "{name}/{part_name} ({}) {style}: eval {eval_us:.2} us; {inits} candidates in {seconds:.2} s = {:.1}/s on {threads} threads; {counts}",
                 object.parts[part].category.as_str(),
                 inits as f64 / seconds
             );

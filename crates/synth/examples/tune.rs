@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use dexgrasp_hand::{HandModel, Style};
 use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig};
-use dexgrasp_synth::quality::assess;
+use dexgrasp_synth::quality::{assess, QualityCounts};
 use dexgrasp_synth::{candidate_record, synthesize, SynthConfig};
 use dexgrasp_validate::{validate_records, ValidateConfig};
 
@@ -80,12 +80,9 @@ fn main() {
     let synth_s = began.elapsed().as_secs_f64();
     let checks: Vec<_> =
         candidates.iter().map(|c| assess(&object, &hand, part, style, &c.pose)).collect();
-    let pass = checks.iter().filter(|q| q.passes()).count();
-    let tips = checks.iter().filter(|q| q.max_tip_distance <= 0.005).count();
-    let pen = checks.iter().filter(|q| q.max_penetration < 0.003).count();
-    let other = checks.iter().filter(|q| !q.touches_other_part).count();
+    let counts = QualityCounts::of(&checks);
     println!(
-        "{name}/{part_name} {style}: {inits} in {synth_s:.2} s ({:.1}/s); quick pass {pass} (tips {tips}, pen {pen}, no-other {other})",
+        "{name}/{part_name} {style}: {inits} in {synth_s:.2} s ({:.1}/s); {counts}",
         inits as f64 / synth_s
     );
     println!(

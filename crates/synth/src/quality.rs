@@ -70,3 +70,62 @@ pub fn assess(
     }
     Quality { max_tip_distance, max_penetration, touches_other_part }
 }
+
+/// How many of a set of candidates pass the quick check, and each of its three criteria.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct QualityCounts {
+    /// Candidates checked.
+    pub candidates: usize,
+    /// Passing all three criteria.
+    pub pass: usize,
+    /// Every style fingertip within [`TIP_DISTANCE`] of the target part.
+    pub tips: usize,
+    /// No sphere deeper than [`MAX_PENETRATION`].
+    pub penetration: usize,
+    /// No other part touched.
+    pub no_other_part: usize,
+}
+
+impl QualityCounts {
+    /// Counts `checks`.
+    pub fn of(checks: &[Quality]) -> Self {
+        let count = |f: &dyn Fn(&Quality) -> bool| checks.iter().filter(|q| f(q)).count();
+        Self {
+            candidates: checks.len(),
+            pass: count(&|q| q.passes()),
+            tips: count(&|q| q.max_tip_distance <= TIP_DISTANCE),
+            penetration: count(&|q| q.max_penetration < MAX_PENETRATION),
+            no_other_part: count(&|q| !q.touches_other_part),
+        }
+    }
+}
+
+impl std::fmt::Display for QualityCounts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "quick pass {}/{} (tips {}, pen {}, no-other {})",
+            self.pass, self.candidates, self.tips, self.penetration, self.no_other_part
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_each_criterion_and_the_conjunction() {
+        let good =
+            Quality { max_tip_distance: 0.001, max_penetration: 0.0, touches_other_part: false };
+        let far = Quality { max_tip_distance: 0.02, ..good };
+        let deep = Quality { max_penetration: 0.004, ..good };
+        let other = Quality { touches_other_part: true, ..good };
+        let counts = QualityCounts::of(&[good, far, deep, other]);
+        assert_eq!(
+            counts,
+            QualityCounts { candidates: 4, pass: 1, tips: 3, penetration: 3, no_other_part: 3 }
+        );
+        assert_eq!(counts.to_string(), "quick pass 1/4 (tips 3, pen 3, no-other 3)");
+    }
+}
