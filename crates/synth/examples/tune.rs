@@ -122,7 +122,10 @@ fn main() {
         validate_records(&object, &hand, &mut records, &validate_config).expect("validate");
     let val_s = began.elapsed().as_secs_f64();
     if std::env::var_os("TUNE_CONTACTS").is_some() {
-        for r in records.iter().take(6) {
+        for r in records
+            .iter()
+            .take(std::env::var("TUNE_CONTACTS").ok().and_then(|v| v.parse().ok()).unwrap_or(6))
+        {
             let v = r.validation.as_ref().expect("validated");
             let g: Vec<String> = v
                 .gravity

@@ -73,23 +73,54 @@ impl Default for Q1Config {
     }
 }
 
-/// How the pregrasp is made from the grasp: each finger's joints are moved along the hand's
-/// opening direction until that fingertip clears the object by `clearance_mm` (or the joints
-/// reach their limits).
+/// How the pregrasp is made from the grasp.
+///
+/// [`PregraspMethod::Normal`] (the default) backs each fingertip's contact point out along the
+/// object's surface normal there, as BODex's pregrasp does, by damped least-squares steps of the
+/// digit's joints, until the fingertip clears the object by `clearance_mm`. The squeeze
+/// `2·grasp − pregrasp` then presses each fingertip *into* the surface rather than dragging it
+/// along: with [`PregraspMethod::Opening`] (every joint turned along the hand's opening
+/// direction) the squeeze curls the fingers, their pads push tangentially, friction saturates and
+/// the held object is dragged round in the grip even with no external load.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PregraspConfig {
+    /// How the fingers are backed off.
+    pub method: PregraspMethod,
     /// Wanted fingertip clearance, millimetres (BODex / DexGraspBench: about 1 cm).
     pub clearance_mm: f64,
-    /// Step of the opening parameter, radians along the (unit-per-joint) opening direction.
+    /// `Normal`: length of one retreat step of the contact point, millimetres.
+    pub step_mm: f64,
+    /// `Normal`: damping λ of the least-squares step `Δq = Jᵀ(JJᵀ + λ²I)⁻¹·Δx`, metres per
+    /// radian (keeps steps bounded near singular finger poses).
+    pub damping: f64,
+    /// `Opening`: step of the opening parameter, radians along the (unit-per-joint) opening
+    /// direction.
     pub step_rad: f64,
-    /// Largest opening tried, radians.
+    /// `Opening`: largest opening tried, radians.
     pub max_opening_rad: f64,
+}
+
+/// See [`PregraspConfig`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PregraspMethod {
+    /// Contact points retreat along the surface normal (BODex).
+    Normal,
+    /// Joints turn along the hand's opening direction.
+    Opening,
 }
 
 impl Default for PregraspConfig {
     fn default() -> Self {
-        Self { clearance_mm: 10.0, step_rad: 0.05, max_opening_rad: 1.0 }
+        Self {
+            method: PregraspMethod::Normal,
+            clearance_mm: 10.0,
+            step_mm: 1.0,
+            damping: 0.01,
+            step_rad: 0.05,
+            max_opening_rad: 1.0,
+        }
     }
 }
 
@@ -116,12 +147,14 @@ pub struct SimConfig {
     /// multibody motors settle short of their targets (0.1 rad at the proximal joints with no
     /// load), so the fingers never reach the grasp; `sim::tests` checks they do.
     pub joint_stiffness: f64,
-    /// PD damping of every finger joint motor, N·m·s/rad (over-damped for ~20 g links; see the
-    /// stiffness for why not less).
+    /// PD damping of the [`Articulation::Multibody`] motors, N·m·s/rad (over-damped for ~20 g
+    /// links; see the stiffness for why not less). The impulse articulation's servos are damped
+    /// by their time constant instead.
     pub joint_damping: f64,
     /// Torque limit of every finger joint motor, N·m. Menagerie's finger `forcerange` is ±1 N·m;
-    /// 0.5 is chosen because at 1 N·m the squeeze makes rapier's contacts creep: the analytic
-    /// two-pad gripper of `tests/gripper.rs`, a grasp that must hold, turned 17° under a push.
+    /// 0.5 was chosen because at 1 N·m the squeeze made the multibody's contacts creep (the
+    /// analytic two-pad gripper of `tests/gripper.rs`, a grasp that must hold, turned 17° under
+    /// a push).
     pub joint_max_torque: f64,
     /// Interpolation waypoints of each closing phase (pregrasp → grasp, grasp → squeeze), as
     /// DexGraspBench's `_control_hand_with_interp` (10).
@@ -139,6 +172,16 @@ pub struct SimConfig {
     /// The thresholds are checked every this many steps; a direction that already failed stops
     /// early (DexGraspBench checks every 50 steps and stops too).
     pub check_every_steps: usize,
+    /// How the finger links are joined and driven in rapier (see `sim.rs`).
+    pub articulation: Articulation,
+    /// Time constant `T` of the joint servos of [`Articulation::Impulse`], seconds: a free
+    /// finger approaches its target as `e^(−t/T)`. 20 ms tracks the closing waypoints (40 ms
+    /// apart) without overshoot.
+    pub servo_time_constant_s: f64,
+    /// PGS iterations inside each solver substep. 4 instead of rapier's 1: the joint servos and
+    /// the contacts they press are solved together, and with one iteration the two-pad gripper
+    /// of `tests/gripper.rs` held half the load along its pads (2 N instead of 4 N).
+    pub pgs_iterations: usize,
     /// Simulate all six directions even after one failed (per-direction pass rates in the report
     /// then count every candidate that reached the simulation). When false, stop at the first
     /// failed direction as DexGraspBench does: faster, and absent directions are not counted.
@@ -165,8 +208,23 @@ impl Default for SimConfig {
             max_rotation_deg: 15.0,
             check_every_steps: 50,
             all_directions: true,
+            articulation: Articulation::Impulse,
+            servo_time_constant_s: 0.02,
+            pgs_iterations: 4,
         }
     }
+}
+
+/// How the simulated hand's links are joined and driven.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Articulation {
+    /// Dynamic link bodies joined by impulse (maximal-coordinate) revolute joints, each driven
+    /// by a torque-capped velocity servo realising the PD law (the default).
+    Impulse,
+    /// One rapier multibody (reduced coordinates) rooted at the palm, driven by rapier's
+    /// force-based PD motors.
+    Multibody,
 }
 
 impl ValidateConfig {
@@ -182,12 +240,15 @@ impl ValidateConfig {
             ("q1.contact_distance_mm", self.q1.contact_distance_mm),
             ("pregrasp.clearance_mm", self.pregrasp.clearance_mm),
             ("pregrasp.step_rad", self.pregrasp.step_rad),
+            ("pregrasp.step_mm", self.pregrasp.step_mm),
+            ("pregrasp.damping", self.pregrasp.damping),
             ("sim.dt", self.sim.dt),
             ("sim.object_mass_kg", self.sim.object_mass_kg),
             ("sim.link_density", self.sim.link_density),
             ("sim.joint_stiffness", self.sim.joint_stiffness),
             ("sim.joint_max_torque", self.sim.joint_max_torque),
             ("sim.push_duration_s", self.sim.push_duration_s),
+            ("sim.servo_time_constant_s", self.sim.servo_time_constant_s),
             ("sim.max_translation_mm", self.sim.max_translation_mm),
             ("sim.max_rotation_deg", self.sim.max_rotation_deg),
         ];
@@ -220,6 +281,7 @@ impl ValidateConfig {
             ("sim.closing_waypoints", self.sim.closing_waypoints, 1),
             ("sim.steps_per_waypoint", self.sim.steps_per_waypoint, 1),
             ("sim.check_every_steps", self.sim.check_every_steps, 1),
+            ("sim.pgs_iterations", self.sim.pgs_iterations, 1),
         ];
         for (name, value, min) in counts {
             if value < min {

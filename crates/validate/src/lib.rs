@@ -40,7 +40,9 @@ mod validator;
 
 pub use adapters::{validate_grasp, validate_records};
 pub use caption::{caption, english_list};
-pub use config::{PregraspConfig, Q1Config, SimConfig, ValidateConfig};
+pub use config::{
+    Articulation, PregraspConfig, PregraspMethod, Q1Config, SimConfig, ValidateConfig,
+};
 pub use error::ValidateError;
 pub use hand_spec::{Finger, HandSpec, JointSpec, LinkShape, LinkSpec};
 pub use object::{ObjectGeometry, SurfaceHit};

@@ -1,18 +1,19 @@
 //! Pregrasp and squeeze joint configurations (BODex / DexGraspBench): the simulation closes the
 //! hand from the pregrasp to the grasp, then drives it towards the squeeze `2·grasp − pregrasp`.
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Matrix3, Point3};
 
-use crate::config::PregraspConfig;
+use crate::config::{PregraspConfig, PregraspMethod};
 use crate::hand_spec::{Finger, HandSpec};
 use crate::object::ObjectGeometry;
 use crate::proximity::link_distance;
 use crate::samples::ShapeSamples;
 
-/// Opens each digit of `grasp` along the hand's opening direction, in steps of
-/// `config.step_rad`, until its fingertip clears the object by `config.clearance_mm` (or the
-/// opening reaches `config.max_opening_rad`, or every joint of the digit is at its limit). Digits
-/// whose fingertip is already clear keep their grasp joints. The palm does not move.
+/// Backs each digit of `grasp` off the object until its fingertip clears it by
+/// `config.clearance_mm`, by the configured [`PregraspMethod`]. Digits whose fingertip is already
+/// clear keep their grasp joints; the palm does not move. With `Normal`, a digit whose contact
+/// point cannot retreat at least half the clearance along the normal (joint limits, a singular
+/// pose) falls back to the opening direction.
 pub(crate) fn pregrasp(
     hand: &HandSpec,
     link_samples: &[Vec<ShapeSamples>],
@@ -22,37 +23,150 @@ pub(crate) fn pregrasp(
     config: &PregraspConfig,
 ) -> Vec<f64> {
     let clearance = config.clearance_mm * 1e-3;
+    let grasp_poses = hand.link_poses(palm_in_object, grasp);
     let mut result = grasp.to_vec();
     for (digit, fingertip) in Finger::DIGITS.iter().zip(hand.fingertips) {
         let Some(tip) = fingertip else { continue };
         let joints = hand.finger_joints(*digit);
-        if joints.is_empty() {
+        if joints.is_empty()
+            || link_distance(object, &link_samples[tip], &grasp_poses[tip], clearance) >= clearance
+        {
             continue;
         }
+        let digit_ctx = Digit { hand, samples: &link_samples[tip], object, palm_in_object, tip };
+        let opened = match config.method {
+            PregraspMethod::Normal => digit_ctx
+                .retreat_along_normal(grasp, &grasp_poses[tip], &joints, config)
+                .unwrap_or_else(|| digit_ctx.open_along_direction(grasp, &joints, config)),
+            PregraspMethod::Opening => digit_ctx.open_along_direction(grasp, &joints, config),
+        };
+        for &j in &joints {
+            result[j] = opened[j];
+        }
+    }
+    result
+}
+
+/// One digit being backed off: the hand, its fingertip link and that link's samples.
+struct Digit<'a> {
+    hand: &'a HandSpec,
+    samples: &'a [ShapeSamples],
+    object: &'a dyn ObjectGeometry,
+    palm_in_object: &'a Isometry3<f64>,
+    tip: usize,
+}
+
+impl Digit<'_> {
+    fn tip_pose(&self, joints: &[f64]) -> Isometry3<f64> {
+        self.hand.link_poses(self.palm_in_object, joints)[self.tip]
+    }
+
+    fn clearance_of(&self, joints: &[f64], cap: f64) -> f64 {
+        link_distance(self.object, self.samples, &self.tip_pose(joints), cap)
+    }
+
+    /// BODex's pregrasp: the fingertip's closest point to the object moves back along the
+    /// surface normal at its closest object point, `step_mm` at a time, each step a damped
+    /// least-squares solve of the digit's joints against a finite-difference Jacobian of that
+    /// point (the digit has at most five joints: five extra forward-kinematics passes per step).
+    /// The point tracks `x₀ + s·n` (no drift). `None` when it cannot get half the clearance away.
+    fn retreat_along_normal(
+        &self,
+        grasp: &[f64],
+        tip_at_grasp: &Isometry3<f64>,
+        joints: &[usize],
+        config: &PregraspConfig,
+    ) -> Option<Vec<f64>> {
+        let clearance = config.clearance_mm * 1e-3;
+        let step = config.step_mm * 1e-3;
+        let point_in_link = self.closest_sample(tip_at_grasp)?;
+        let start = tip_at_grasp * point_in_link;
+        let normal = self.object.closest_surface_point(&start).normal;
+        if !normal.iter().all(|v| v.is_finite()) || normal.norm() < 0.5 {
+            return None;
+        }
+        const H: f64 = 1e-6;
+        let damping2 = config.damping * config.damping;
+        // Three times the clearance in steps: the tip link's other samples may lag behind the
+        // tracked point on a curved surface.
+        let max_steps = (3.0 * clearance / step).ceil() as usize;
+        let mut q = grasp.to_vec();
+        let mut point = start;
+        for k in 1..=max_steps {
+            let target = start + normal * (k as f64 * step);
+            let delta = target - point;
+            let mut jacobian = nalgebra::Matrix3xX::<f64>::zeros(joints.len());
+            for (c, &j) in joints.iter().enumerate() {
+                let mut moved = q.clone();
+                moved[j] += H;
+                let column = (self.tip_pose(&moved) * point_in_link - point) / H;
+                jacobian.set_column(c, &column);
+            }
+            let jjt = &jacobian * jacobian.transpose() + Matrix3::identity() * damping2;
+            let Some(solved) = jjt.lu().solve(&delta) else { break };
+            let dq = jacobian.transpose() * solved;
+            for (c, &j) in joints.iter().enumerate() {
+                let (lo, hi) = self.hand.joint_limits[j];
+                q[j] = (q[j] + dq[c]).clamp(lo, hi);
+            }
+            let next = self.tip_pose(&q) * point_in_link;
+            let progressed = (next - point).norm();
+            point = next;
+            if self.clearance_of(&q, clearance) >= clearance {
+                return Some(q);
+            }
+            if progressed < 1e-3 * step {
+                break; // stalled at the joint limits
+            }
+        }
+        (self.clearance_of(&q, clearance) >= 0.5 * clearance).then_some(q)
+    }
+
+    /// The fingertip link's sample closest to the object, in the link frame.
+    fn closest_sample(&self, tip_pose: &Isometry3<f64>) -> Option<Point3<f64>> {
+        let mut best: Option<(f64, Point3<f64>)> = None;
+        for shape in self.samples {
+            for local in &shape.points {
+                let in_link = shape.shape_in_link * local;
+                let d = self.object.signed_distance(&(tip_pose * in_link)) - shape.radius;
+                if d.is_finite() && best.is_none_or(|(b, _)| d < b) {
+                    best = Some((d, in_link));
+                }
+            }
+        }
+        best.map(|(_, p)| p)
+    }
+
+    /// Turns the digit's joints along the hand's opening direction in steps of `step_rad` until
+    /// the fingertip clears the object (or the opening reaches `max_opening_rad`, or every joint
+    /// of the digit is at its limit).
+    fn open_along_direction(
+        &self,
+        grasp: &[f64],
+        joints: &[usize],
+        config: &PregraspConfig,
+    ) -> Vec<f64> {
+        let clearance = config.clearance_mm * 1e-3;
         let steps = (config.max_opening_rad / config.step_rad).floor() as usize;
         let mut trial = grasp.to_vec();
         let mut previous: Option<Vec<f64>> = None;
         for step in 0..=steps {
             let s = step as f64 * config.step_rad;
-            for &j in &joints {
-                let (lo, hi) = hand.joint_limits[j];
-                trial[j] = (grasp[j] + s * hand.opening_direction[j]).clamp(lo, hi);
+            for &j in joints {
+                let (lo, hi) = self.hand.joint_limits[j];
+                trial[j] = (grasp[j] + s * self.hand.opening_direction[j]).clamp(lo, hi);
             }
             let values: Vec<f64> = joints.iter().map(|&j| trial[j]).collect();
             if previous.as_ref() == Some(&values) {
                 break; // every joint of the digit is at a limit
             }
             previous = Some(values);
-            let poses = hand.link_poses(palm_in_object, &trial);
-            if link_distance(object, &link_samples[tip], &poses[tip], clearance) >= clearance {
+            if self.clearance_of(&trial, clearance) >= clearance {
                 break;
             }
         }
-        for &j in &joints {
-            result[j] = trial[j];
-        }
+        trial
     }
-    result
 }
 
 /// `clamp(2·grasp − pregrasp)`, joint-wise (BODex's squeeze).

@@ -1,9 +1,21 @@
 //! The gravity test in rapier (DexVLG §4.4, following DexGraspBench's `fc_mocap` protocol).
 //!
-//! * The palm is a fixed body at the grasp's palm pose; the fingers are a rapier **multibody**
-//!   (reduced coordinates) rooted at it, one revolute joint per finger joint. Each joint is driven
-//!   by a force-based PD motor (`MotorModel::ForceBased`: torque = kp·(target − q) + kd·(0 − q̇),
-//!   clamped to the torque limit) and keeps its joint limits.
+//! * The palm is a fixed body at the grasp's palm pose; every finger link is a dynamic body joined
+//!   to its parent by a rapier **impulse joint** (maximal coordinates), one revolute joint per
+//!   finger joint, keeping its joint limits ([`Articulation::Impulse`], the default).
+//! * Each joint is driven by a PD law with a torque limit, `τ = clamp(kp·(target − θ), ±τ_max)`,
+//!   realised as a **torque-capped velocity servo**: before every step the joint's motor is set to
+//!   the velocity `(target − θ)/T` (a rigid velocity constraint) with its force capped at
+//!   `min(τ_max, kp·|target − θ|)`. A finger that is free moves to its target with time constant
+//!   `T`; a finger blocked by the object presses with the PD torque, up to the limit.
+//!   rapier's own soft PD motor (`MotorModel::ForceBased`) is not used on these joints: its
+//!   implicit spring acts through the constraint's effective mass, and for 5–20 g finger links
+//!   it never builds the PD torque within the solver's iterations (joint impulses are not
+//!   warm-started from step to step) — the two-pad gripper of `tests/gripper.rs` held 2 N along
+//!   its pads with it, 4 N with the servo (`sim::tests::gripper_holding_is_finite_and_torque_bound`).
+//! * [`Articulation::Multibody`] (reduced coordinates, rapier's multibody PD motors) is kept for
+//!   comparison: it is 4× slower on the Shadow hand (0.4 vs 1.6 candidates/s on one core, hammer
+//!   handle) and squeezed objects blow up with friction above 1 (objects flung metres at μ = 3).
 //! * The joint frames are built so the multibody's zero coordinate *is* the pregrasp:
 //!   `frame₁ = origin_in_parent · R(axis, q_pre) · F`, `frame₂ = F` with `F` a rotation taking
 //!   rapier's X axis to the joint axis; hand angle `q = q_pre + θ`.
@@ -26,7 +38,7 @@ use std::collections::BTreeMap;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 
-use crate::config::SimConfig;
+use crate::config::{Articulation, SimConfig};
 use crate::hand_spec::HandSpec;
 use crate::ValidateError;
 
@@ -39,6 +51,11 @@ pub const DIRECTIONS: [(&str, [f64; 3]); 6] = [
     ("-z", [0.0, 0.0, -1.0]),
     ("+z", [0.0, 0.0, 1.0]),
 ];
+
+/// Damping factor of the velocity servos, N·m·s/rad: large enough that the velocity constraint
+/// is rigid (its softness `1/(dt·c)` is negligible next to a finger link's inverse inertia), so
+/// the only limit on the servo's torque is its cap.
+const SERVO_DAMPING: f64 = 1e3;
 
 const HAND_GROUP: Group = Group::GROUP_1;
 const OBJECT_GROUP: Group = Group::GROUP_2;
@@ -98,11 +115,20 @@ pub(crate) struct World {
     ccd: CCDSolver,
     object: RigidBodyHandle,
     /// `(joint index, joint handle)` of every driven joint.
-    joints: Vec<(usize, MultibodyJointHandle)>,
+    joints: Vec<(usize, DrivenJoint)>,
     pregrasp: Vec<f64>,
+    /// Servo target of every joint, relative to the pregrasp (impulse articulation).
+    targets: Vec<f64>,
     /// Object pose before closing (the identity: its normalised frame is the world).
     object_start: Isometry3<f64>,
     config: SimConfig,
+}
+
+/// A driven finger joint.
+#[derive(Clone, Copy)]
+enum DrivenJoint {
+    Multibody(MultibodyJointHandle),
+    Impulse(ImpulseJointHandle),
 }
 
 /// Rotation taking the X axis to `axis`.
@@ -124,6 +150,7 @@ impl World {
     ) -> Self {
         let mut params = IntegrationParameters { dt: config.dt, ..Default::default() };
         params.num_solver_iterations = config.solver_iterations;
+        params.num_internal_pgs_iterations = config.pgs_iterations;
         // Hand-scale scene: tolerances of rapier's defaults (1 mm slop at length unit 1 m)
         // scaled to 0.1 mm.
         params.length_unit = 0.1;
@@ -133,6 +160,7 @@ impl World {
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut multibody_joints = MultibodyJointSet::new();
+        let mut impulse_joints = ImpulseJointSet::new();
         let link_poses = hand.link_poses(palm_in_object, pregrasp);
         let hand_groups =
             InteractionGroups::new(HAND_GROUP, OBJECT_GROUP, InteractionTestMode::And);
@@ -195,9 +223,19 @@ impl World {
                         data
                     }
                 };
-                let joint_handle = multibody_joints
-                    .insert(handles[parent], handle, data, true)
-                    .expect("a tree of links always forms a valid multibody");
+                let joint_handle = match config.articulation {
+                    Articulation::Impulse => DrivenJoint::Impulse(impulse_joints.insert(
+                        handles[parent],
+                        handle,
+                        data,
+                        true,
+                    )),
+                    Articulation::Multibody => DrivenJoint::Multibody(
+                        multibody_joints
+                            .insert(handles[parent], handle, data, true)
+                            .expect("a tree of links always forms a valid multibody"),
+                    ),
+                };
                 if let Some(joint) = link.joint {
                     joints.push((joint.index, joint_handle));
                 }
@@ -223,25 +261,30 @@ impl World {
             narrow_phase: NarrowPhase::new(),
             bodies,
             colliders,
-            impulse_joints: ImpulseJointSet::new(),
+            impulse_joints,
             multibody_joints,
             ccd: CCDSolver::new(),
             object: object_body,
             joints,
             pregrasp: pregrasp.to_vec(),
+            targets: vec![0.0; pregrasp.len()],
             object_start,
             config: config.clone(),
         }
     }
 
-    /// Sets every joint motor's target to the hand configuration `target`.
+    /// Sets every joint's target to the hand configuration `target`.
     fn set_targets(&mut self, target: &[f64]) {
+        for (t, (a, p)) in self.targets.iter_mut().zip(target.iter().zip(&self.pregrasp)) {
+            *t = a - p;
+        }
         for &(index, handle) in &self.joints {
+            let DrivenJoint::Multibody(handle) = handle else { continue };
             if let Some((multibody, link_id)) = self.multibody_joints.get_mut(handle) {
                 if let Some(link) = multibody.link_mut(link_id) {
                     link.joint.data.set_motor_position(
                         JointAxis::AngX,
-                        target[index] - self.pregrasp[index],
+                        self.targets[index],
                         self.config.joint_stiffness,
                         self.config.joint_damping,
                     );
@@ -250,9 +293,39 @@ impl World {
         }
     }
 
+    /// Re-aims every impulse joint's servo at its target from the joint's current angle.
+    fn update_servos(&mut self) {
+        let kp = self.config.joint_stiffness;
+        let tau_max = self.config.joint_max_torque;
+        let time_constant = self.config.servo_time_constant_s;
+        for &(index, handle) in &self.joints {
+            let DrivenJoint::Impulse(handle) = handle else { continue };
+            let Some(joint) = self.impulse_joints.get(handle) else { continue };
+            let frame1 = self.bodies[joint.body1].position() * joint.data.local_frame1;
+            let frame2 = self.bodies[joint.body2].position() * joint.data.local_frame2;
+            let relative = (frame1.rotation.inverse() * frame2.rotation).into_inner();
+            // Twist of the relative rotation about the joint's X axis (the locked axes keep the
+            // swing at solver tolerance).
+            let theta = 2.0 * relative.i.atan2(relative.w);
+            let error = self.targets[index] - theta;
+            if let Some(joint) = self.impulse_joints.get_mut(handle, false) {
+                joint.data.set_motor_velocity(
+                    JointAxis::AngX,
+                    error / time_constant,
+                    SERVO_DAMPING,
+                );
+                joint.data.set_motor_max_force(JointAxis::AngX, (kp * error.abs()).min(tau_max));
+            }
+        }
+    }
+
     fn step(&mut self, pipeline: &mut PhysicsPipeline, steps: usize) {
         let gravity = Vector3::zeros();
+        let servos = self.config.articulation == Articulation::Impulse;
         for _ in 0..steps {
+            if servos {
+                self.update_servos();
+            }
             pipeline.step(
                 &gravity,
                 &self.params,
@@ -392,22 +465,67 @@ mod tests {
             .map(|(q, (lo, hi))| (q + 0.4).clamp(*lo, *hi))
             .collect();
         hand.clamp_to_limits(&mut target);
-        let config = SimConfig::default();
-        let mut world = World::new(&hand, &object, &palm, &pregrasp, &config);
-        let mut pipeline = PhysicsPipeline::new();
-        world.drive(&mut pipeline, &pregrasp, &target);
-        world.step(&mut pipeline, 250);
-        let expected = hand.link_poses(&palm, &target);
-        // The link bodies were inserted first, in link order, and nothing was removed, so the
-        // arena iterates them in that order.
-        let links: Vec<_> =
-            world.bodies.iter().filter(|(h, _)| *h != world.object).map(|(_, b)| b).collect();
-        assert_eq!(links.len(), expected.len());
-        let mut worst: f64 = 0.0;
-        for (body, pose) in links.iter().zip(&expected) {
-            worst =
-                worst.max((body.position().translation.vector - pose.translation.vector).norm());
+        for articulation in [Articulation::Impulse, Articulation::Multibody] {
+            let config = SimConfig { articulation, ..SimConfig::default() };
+            let mut world = World::new(&hand, &object, &palm, &pregrasp, &config);
+            let mut pipeline = PhysicsPipeline::new();
+            world.drive(&mut pipeline, &pregrasp, &target);
+            world.step(&mut pipeline, 250);
+            let expected = hand.link_poses(&palm, &target);
+            // The link bodies were inserted first, in link order, and nothing was removed, so
+            // the arena iterates them in that order.
+            let links: Vec<_> =
+                world.bodies.iter().filter(|(h, _)| *h != world.object).map(|(_, b)| b).collect();
+            assert_eq!(links.len(), expected.len());
+            let mut worst: f64 = 0.0;
+            for (body, pose) in links.iter().zip(&expected) {
+                worst = worst
+                    .max((body.position().translation.vector - pose.translation.vector).norm());
+            }
+            assert!(
+                worst < 5e-4,
+                "{articulation:?}: a link settled {:.2} mm from its FK pose",
+                worst * 1e3
+            );
         }
-        assert!(worst < 5e-4, "a link settled {:.2} mm from its FK pose", worst * 1e3);
+    }
+
+    /// Largest load (of 0.5, 1, 2, …, 32 N) along the pads that the two-pad gripper of
+    /// [`crate::fixtures::holding_scene`] holds within 5 mm for 0.5 s after closing from 0.2 rad
+    /// open to a squeeze 0.2 rad past the touching pose.
+    fn gripper_holding_load(config: &SimConfig) -> f64 {
+        use crate::object::ObjectGeometry;
+        let (object, hand, palm) = crate::fixtures::holding_scene();
+        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
+        let mut world = World::new(&hand, &sim_object, &palm, &[-0.2; 4], config);
+        world.close(&[0.0; 4], &[0.2; 4]);
+        let mut held = 0.0;
+        for load in [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0] {
+            let mut w = world.clone();
+            let start = *w.bodies[w.object].translation();
+            w.bodies[w.object].add_force(Vector3::new(0.0, 0.0, -load), true);
+            w.step(&mut PhysicsPipeline::new(), 125);
+            if (w.bodies[w.object].translation() - start).norm() >= 0.005 {
+                break;
+            }
+            held = load;
+        }
+        held
+    }
+
+    /// The grip is real and bounded by the motors: with the defaults the gripper holds a few
+    /// newtons along its pads (the whole object weighs 0.98 N), and the load it holds rises with
+    /// the torque limit and falls without friction. Measured: 4 N at 0.5 N·m, 8 N at 2 N·m;
+    /// with rapier's own PD motors on the same impulse joints it held 2 N (1 N with one PGS
+    /// iteration per substep).
+    #[test]
+    fn gripper_holding_is_finite_and_torque_bound() {
+        let defaults = SimConfig::default();
+        let held = gripper_holding_load(&defaults);
+        assert!((4.0..=8.0).contains(&held), "held {held} N with the defaults");
+        let strong = gripper_holding_load(&SimConfig { joint_max_torque: 2.0, ..defaults.clone() });
+        assert!(strong > held, "4× the torque limit held {strong} N, the default {held} N");
+        let slippery = gripper_holding_load(&SimConfig { friction: 0.0, ..defaults });
+        assert_eq!(slippery, 0.0, "without friction nothing holds a load along the pads");
     }
 }

@@ -37,9 +37,31 @@ fn a_touching_grasp_passes_every_check() {
     assert!(v.touches_part && !v.grasps_part, "two fingers touch, fewer than three grasp");
     // Two opposing point contacts cannot resist torque about the line joining them.
     assert_eq!(v.q1, 0.0);
-    // The pregrasp opens (negative angles) and the squeeze mirrors it.
+    // The pregrasp backs each pad straight off its face (BODex): the pad centre moves at least
+    // 5 mm, within 6.8° of the face's outward normal (−x for the thumb, +x for the index).
+    // Measured 5.6°; opening every joint along the hand's opening direction instead swings the
+    // pads 8.6° off. The proximal joints open; the squeeze mirrors the pregrasp.
+    let hand = touching_gripper();
+    let joints = |m: &std::collections::BTreeMap<String, f64>| -> Vec<f64> {
+        hand.joint_names.iter().map(|n| m[n]).collect()
+    };
+    let at_grasp = hand.link_poses(&palm, &[0.0; 4]);
+    let at_pregrasp = hand.link_poses(&palm, &joints(&v.pregrasp));
+    for (tip, outward) in [(hand.fingertips[0], -1.0), (hand.fingertips[1], 1.0)] {
+        let tip = tip.expect("the gripper has a thumb and an index");
+        let pad = hand.links[tip].shapes[0].shape_in_link.translation.vector;
+        let moved = at_pregrasp[tip] * nalgebra::Point3::from(pad)
+            - at_grasp[tip] * nalgebra::Point3::from(pad);
+        assert!(moved.norm() > 5e-3, "pad of link {tip} moved only {:.1} mm", moved.norm() * 1e3);
+        assert!(
+            moved.x * outward > 0.993 * moved.norm(),
+            "pad of link {tip} moved {moved:?}, not along its face normal"
+        );
+    }
     for (name, pre) in &v.pregrasp {
-        assert!(*pre < 0.0, "{name} not opened: {pre}");
+        if name.ends_with("j1") {
+            assert!(*pre < 0.0, "{name} not opened: {pre}");
+        }
         assert!(
             (v.squeeze[name] + pre).abs() < 1e-12,
             "{name}: squeeze {} vs pre {pre}",
