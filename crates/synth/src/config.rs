@@ -38,9 +38,15 @@ pub struct EnergyConfig {
     pub w_spen: f64,
     /// Weight of the contact-direction term (dimensionless).
     pub w_dir: f64,
-    /// Weight of the palm term inside `E_dis`.
+    /// Weight of the palm term inside `E_dis`. 10 rather than 1: see `palm_distance`.
     pub w_palm: f64,
-    /// Target palm distance from the object `d₀` in `E_dis`, metres (the 1 cm).
+    /// Target palm distance from the object `d₀` in `E_dis`, metres. The paper's 1 cm is not
+    /// used: the force-closure QP counts the palm points as contacts however far they are, and
+    /// in the validator's simulation a palm 1 cm off lets the squeeze push the object into it
+    /// and the grasp fails. Measured on 32 default candidates each, validated
+    /// (`cargo run --release -p dexgrasp-synth --example tune -- OBJECT PART STYLE 32`), d₀ =
+    /// 1 cm with w_palm 1 → 2 mm with w_palm 10: hammer handle wrap 1 → 5 valid, bottle body wrap
+    /// 0 → 3, mug body wrap 0 → 1, bottle body pinch 0 → 1, hammer handle pinch 2 → 1.
     pub palm_distance: f64,
     /// Barrier threshold `d_thr`: samples of other parts farther than this from a fingertip
     /// cost nothing, metres.
@@ -72,8 +78,8 @@ impl Default for EnergyConfig {
             pen_allowance: 0.002,
             w_spen: 100.0,
             w_dir: 0.2,
-            w_palm: 1.0,
-            palm_distance: 0.01,
+            w_palm: 10.0,
+            palm_distance: 0.002,
             barrier_threshold: 0.02,
             tau_fc: 10.0,
             tau_f: 0.0,

@@ -39,7 +39,7 @@ fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start
     let accepted = records
         .iter()
         .find(|r| r.validation.as_ref().is_some_and(|v| v.valid))
-        .expect("at least one of 32 default hammer-handle wraps is accepted (1 of 32 measured)");
+        .expect("at least one of 32 default hammer-handle wraps is accepted (5 of 32 measured)");
     let recorded = &accepted.validation.as_ref().expect("validated").gravity;
     let (palm, joints) = record_pose(validator.hand(), accepted).expect("pose");
     for (direction, _) in DIRECTIONS {
