@@ -1,6 +1,6 @@
 //! A quick quality check of candidates before physical validation (issue 4's quality figure):
 //! every style fingertip within 5 mm of the target part's surface, no collision sphere deeper
-//! than 3 mm into the object, and no other part touched.
+//! than 5 mm into the object, and no other part touched.
 //!
 //! "Touching" a part: a collision sphere whose surface is within [`TOUCH_DISTANCE`] of the
 //! object (signed distance of its centre minus its radius) and whose centre is nearest that part.
@@ -13,8 +13,11 @@ use serde::Serialize;
 
 /// Fingertips farther than this from the target part fail, metres.
 pub const TIP_DISTANCE: f64 = 0.005;
-/// Spheres deeper than this into the object fail, metres.
-pub const MAX_PENETRATION: f64 = 0.003;
+/// Spheres deeper than this into the object fail, metres: the validator's 3 mm limit on the
+/// exact link shapes plus `EnergyConfig::pen_allowance` (2 mm), since the spheres bulge 3–4 mm
+/// past the finger pads and palm. With the palm held 2 mm off the part a 3 mm sphere limit
+/// failed every candidate (0 of 32 on the hammer handle wrap, 6 of which the validator accepts).
+pub const MAX_PENETRATION: f64 = 0.005;
 /// A sphere closer than this to the surface touches it, metres (DexGraspNet 3.0's 2 mm).
 pub const TOUCH_DISTANCE: f64 = 0.002;
 
