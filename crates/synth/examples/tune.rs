@@ -149,11 +149,13 @@ fn main() {
     let mut valid = 0;
     let mut pens = Vec::new();
     let mut q1 = Vec::new();
+    let mut spens = Vec::new();
     for r in &records {
         let v = r.validation.as_ref().expect("validated");
         if v.valid {
             valid += 1;
             pens.push(v.pen_mm);
+            spens.push(v.spen_mm);
             q1.push(v.q1);
         }
         for reason in &v.reasons {
@@ -161,10 +163,11 @@ fn main() {
         }
     }
     println!(
-        "  valid {valid}/{inits} ({:.1} %) in {val_s:.2} s ({:.1}/s); mean pen {:.2} mm, mean q1 {:.3}; reasons {reasons:?}",
+        "  valid {valid}/{inits} ({:.1} %) in {val_s:.2} s ({:.1}/s); mean pen {:.2} mm, spen {:.2} mm, mean q1 {:.3}; reasons {reasons:?}",
         100.0 * valid as f64 / inits as f64,
         inits as f64 / val_s,
         pens.iter().sum::<f64>() / pens.len().max(1) as f64,
+        spens.iter().sum::<f64>() / spens.len().max(1) as f64,
         q1.iter().sum::<f64>() / q1.len().max(1) as f64,
     );
     let _ = report;
