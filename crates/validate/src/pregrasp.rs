@@ -79,7 +79,7 @@ impl Digit<'_> {
     ) -> Option<Vec<f64>> {
         let clearance = config.clearance_mm * 1e-3;
         let step = config.step_mm * 1e-3;
-        let point_in_link = self.closest_sample(tip_at_grasp)?;
+        let (point_in_link, radius) = self.closest_sample(tip_at_grasp)?;
         let start = tip_at_grasp * point_in_link;
         let normal = self.object.closest_surface_point(&start).normal;
         if !normal.iter().all(|v| v.is_finite()) || normal.norm() < 0.5 {
@@ -112,7 +112,11 @@ impl Digit<'_> {
             let next = self.tip_pose(&q) * point_in_link;
             let progressed = (next - point).norm();
             point = next;
-            if self.clearance_of(&q, clearance) >= clearance {
+            // The tracked point is one of the link's samples, so the link cannot clear before it
+            // does: one distance query per step until then, the whole link only after.
+            if self.object.signed_distance(&point) - radius >= clearance
+                && self.clearance_of(&q, clearance) >= clearance
+            {
                 return Some(q);
             }
             if progressed < 1e-3 * step {
@@ -122,19 +126,27 @@ impl Digit<'_> {
         (self.clearance_of(&q, clearance) >= 0.5 * clearance).then_some(q)
     }
 
-    /// The fingertip link's sample closest to the object, in the link frame.
-    fn closest_sample(&self, tip_pose: &Isometry3<f64>) -> Option<Point3<f64>> {
-        let mut best: Option<(f64, Point3<f64>)> = None;
+    /// The fingertip link's sample closest to the object, in the link frame, with the radius
+    /// its distances are measured from.
+    fn closest_sample(&self, tip_pose: &Isometry3<f64>) -> Option<(Point3<f64>, f64)> {
+        let mut best: Option<(f64, Point3<f64>, f64)> = None;
         for shape in self.samples {
-            for local in &shape.points {
-                let in_link = shape.shape_in_link * local;
-                let d = self.object.signed_distance(&(tip_pose * in_link)) - shape.radius;
-                if d.is_finite() && best.is_none_or(|(b, _)| d < b) {
-                    best = Some((d, in_link));
+            for cluster in &shape.clusters {
+                let centre = tip_pose * (shape.shape_in_link * cluster.centre);
+                let bound = self.object.signed_distance(&centre) - cluster.radius - shape.radius;
+                if best.is_some_and(|(b, _, _)| bound >= b) {
+                    continue; // no sample of this cluster can be closer
+                }
+                for local in &shape.points[cluster.start..cluster.end] {
+                    let in_link = shape.shape_in_link * local;
+                    let d = self.object.signed_distance(&(tip_pose * in_link)) - shape.radius;
+                    if d.is_finite() && best.is_none_or(|(b, _, _)| d < b) {
+                        best = Some((d, in_link, shape.radius));
+                    }
                 }
             }
         }
-        best.map(|(_, p)| p)
+        best.map(|(_, p, r)| (p, r))
     }
 
     /// Turns the digit's joints along the hand's opening direction in steps of `step_rad` until

@@ -47,21 +47,30 @@ pub(crate) fn measure_link(
         if object.signed_distance(&centre) - shape.bounding_radius > near {
             continue;
         }
-        for local in &shape.points {
-            let point = shape_in_object * local;
-            let surface_distance = object.signed_distance(&point) - shape.radius;
-            result.depth = result.depth.max(-surface_distance);
-            if surface_distance < result.distance {
-                result.distance = surface_distance;
-                closest_point = Some(point);
-            }
-            if surface_distance >= near {
+        for cluster in &shape.clusters {
+            if object.signed_distance(&(shape_in_object * cluster.centre))
+                - cluster.radius
+                - shape.radius
+                > near
+            {
                 continue;
             }
-            let hit = object.closest_surface_point(&point);
-            let (target, other) = part_distances(object, target_part, &point, &hit);
-            result.target_distance = result.target_distance.min(target - shape.radius);
-            result.other_distance = result.other_distance.min(other - shape.radius);
+            for local in &shape.points[cluster.start..cluster.end] {
+                let point = shape_in_object * local;
+                let surface_distance = object.signed_distance(&point) - shape.radius;
+                result.depth = result.depth.max(-surface_distance);
+                if surface_distance < result.distance {
+                    result.distance = surface_distance;
+                    closest_point = Some(point);
+                }
+                if surface_distance >= near {
+                    continue;
+                }
+                let hit = object.closest_surface_point(&point);
+                let (target, other) = part_distances(object, target_part, &point, &hit);
+                result.target_distance = result.target_distance.min(target - shape.radius);
+                result.other_distance = result.other_distance.min(other - shape.radius);
+            }
         }
     }
     if result.distance < near {
@@ -103,9 +112,18 @@ pub(crate) fn link_distance(
         if object.signed_distance(&centre) - shape.bounding_radius >= distance {
             continue;
         }
-        for local in &shape.points {
-            let point = shape_in_object * local;
-            distance = distance.min(object.signed_distance(&point) - shape.radius);
+        for cluster in &shape.clusters {
+            if object.signed_distance(&(shape_in_object * cluster.centre))
+                - cluster.radius
+                - shape.radius
+                >= distance
+            {
+                continue;
+            }
+            for local in &shape.points[cluster.start..cluster.end] {
+                let point = shape_in_object * local;
+                distance = distance.min(object.signed_distance(&point) - shape.radius);
+            }
         }
     }
     distance

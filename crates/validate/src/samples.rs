@@ -12,13 +12,34 @@ use parry3d_f64::shape::SharedShape;
 /// Segments of the cylinder triangulation: chord error `r·(1 − cos(π/64))` ≈ 0.12 % of `r`.
 const CYLINDER_SUBDIVISIONS: u32 = 64;
 
+/// Edge of the cells that group a shape's samples into [`SampleCluster`]s, metres.
+const CLUSTER_CELL: f64 = 0.008;
+
+/// A group of neighbouring samples of one shape and a sphere holding them: a query can skip all
+/// of them at once when the object's (1-Lipschitz) signed distance at the centre, less the
+/// radius, is already beyond what it looks for. The palm's eight boxes carry 143 000 samples at
+/// 1 mm spacing, of which a grasp only ever brings a few patches near the object.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SampleCluster {
+    /// Centre of the bounding sphere, shape frame, metres.
+    pub centre: Point3<f64>,
+    /// Radius of the bounding sphere of the sample points (not including the shape radius).
+    pub radius: f64,
+    /// The cluster's samples: `points[start..end]`.
+    pub start: usize,
+    /// End of the range (exclusive).
+    pub end: usize,
+}
+
 /// Samples of one shape: sphere centres with a common radius (zero for surface points).
 #[derive(Debug, Clone)]
 pub(crate) struct ShapeSamples {
     /// Pose of the shape in its link.
     pub shape_in_link: Isometry3<f64>,
-    /// Sample points (sphere centres), shape frame, metres.
+    /// Sample points (sphere centres), shape frame, metres, ordered cluster by cluster.
     pub points: Vec<Point3<f64>>,
+    /// Contiguous groups of `points` with bounding spheres.
+    pub clusters: Vec<SampleCluster>,
     /// Radius to subtract from the signed distance of every point, metres.
     pub radius: f64,
     /// Bounding sphere of the shape in its frame: centre and radius, metres.
@@ -62,13 +83,44 @@ pub(crate) fn sample_shape(
         };
         (sample_triangles(&vertices, &triangles, spacing), 0.0)
     };
+    let (points, clusters) = cluster(points);
     Some(ShapeSamples {
         shape_in_link,
         points,
+        clusters,
         radius,
         bounding_centre: *bounding.center(),
         bounding_radius: bounding.radius(),
     })
+}
+
+/// Orders `points` by the [`CLUSTER_CELL`] grid cell they fall in (a stable sort: the order is a
+/// function of the points alone) and returns one cluster per occupied cell.
+fn cluster(points: Vec<Point3<f64>>) -> (Vec<Point3<f64>>, Vec<SampleCluster>) {
+    let key = |p: &Point3<f64>| p.coords.map(|v| (v / CLUSTER_CELL).floor() as i64);
+    let mut keyed: Vec<_> = points.into_iter().map(|p| (key(&p), p)).collect();
+    keyed.sort_by(|a, b| (a.0.x, a.0.y, a.0.z).cmp(&(b.0.x, b.0.y, b.0.z)));
+    let mut points = Vec::with_capacity(keyed.len());
+    let mut clusters = Vec::new();
+    let mut start = 0;
+    while start < keyed.len() {
+        let mut end = start + 1;
+        while end < keyed.len() && keyed[end].0 == keyed[start].0 {
+            end += 1;
+        }
+        let members = &keyed[start..end];
+        let (mut lo, mut hi) = (members[0].1, members[0].1);
+        for (_, p) in members {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let centre = nalgebra::center(&lo, &hi);
+        let radius = members.iter().map(|(_, p)| (p - centre).norm()).fold(0.0, f64::max);
+        clusters.push(SampleCluster { centre, radius, start, end });
+        points.extend(members.iter().map(|(_, p)| *p));
+        start = end;
+    }
+    (points, clusters)
 }
 
 /// Barycentric grid on every triangle, `n = ceil(longest edge / spacing)` divisions per edge.
@@ -124,6 +176,29 @@ mod tests {
                     samples.points.iter().map(|p| (p - probe).norm()).fold(f64::MAX, f64::min);
                 assert!(nearest <= 0.002 * 1.5, "probe {probe:?} is {nearest} m from samples");
             }
+        }
+    }
+
+    #[test]
+    fn clusters_partition_the_samples_and_bound_them() {
+        for shape in [
+            SharedShape::cuboid(0.03, 0.045, 0.005),
+            SharedShape::cylinder(0.01, 0.012),
+            SharedShape::capsule_z(0.02, 0.008),
+        ] {
+            let samples = sample_shape(&shape, Isometry3::identity(), 0.001).unwrap();
+            let mut next = 0;
+            for c in &samples.clusters {
+                assert_eq!(c.start, next, "clusters are contiguous and in order");
+                assert!(c.end > c.start);
+                for p in &samples.points[c.start..c.end] {
+                    assert!((p - c.centre).norm() <= c.radius + 1e-12);
+                }
+                // A cell's points fit in its diagonal.
+                assert!(c.radius <= CLUSTER_CELL * 3f64.sqrt() / 2.0 + 1e-12);
+                next = c.end;
+            }
+            assert_eq!(next, samples.points.len());
         }
     }
 
