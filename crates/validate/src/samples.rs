@@ -99,7 +99,7 @@ pub(crate) fn sample_shape(
 fn cluster(points: Vec<Point3<f64>>) -> (Vec<Point3<f64>>, Vec<SampleCluster>) {
     let key = |p: &Point3<f64>| p.coords.map(|v| (v / CLUSTER_CELL).floor() as i64);
     let mut keyed: Vec<_> = points.into_iter().map(|p| (key(&p), p)).collect();
-    keyed.sort_by(|a, b| (a.0.x, a.0.y, a.0.z).cmp(&(b.0.x, b.0.y, b.0.z)));
+    keyed.sort_by_key(|a| (a.0.x, a.0.y, a.0.z));
     let mut points = Vec::with_capacity(keyed.len());
     let mut clusters = Vec::new();
     let mut start = 0;
