@@ -15,13 +15,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn loaded(mesh: dexgrasp_mesh::RawMesh) -> LoadedObject {
-    LoadedObject {
-        category: "bench".into(),
-        mesh,
-        real_size: None,
-        label_checksum: None,
-        repairs: vec![],
-    }
+    LoadedObject::in_memory("bench", mesh)
 }
 
 fn queries(n: usize) -> Vec<Point3<f64>> {

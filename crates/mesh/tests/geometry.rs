@@ -9,13 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn loaded(mesh: RawMesh) -> LoadedObject {
-    LoadedObject {
-        category: "shape".into(),
-        mesh,
-        real_size: None,
-        label_checksum: None,
-        repairs: vec![],
-    }
+    LoadedObject::in_memory("shape", mesh)
 }
 
 /// Fast settings for tests that do not look at the decomposition.

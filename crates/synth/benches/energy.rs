@@ -13,13 +13,7 @@ use dexgrasp_synth::{to_state, SynthConfig, SynthSetup};
 use nalgebra::{Point3, Vector3};
 
 fn bench_energy(c: &mut Criterion) {
-    let loaded = LoadedObject {
-        category: "mug".into(),
-        mesh: examples::mug(),
-        real_size: None,
-        label_checksum: None,
-        repairs: Vec::new(),
-    };
+    let loaded = LoadedObject::in_memory("mug", examples::mug());
     let object = prepare(loaded, &PrepareConfig::default()).expect("the example mug prepares");
     let hand = HandModel::builtin("shadow_right").expect("built-in hand");
     let part = object.part_index("handle").expect("the mug has a handle");

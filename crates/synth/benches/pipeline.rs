@@ -15,13 +15,7 @@ use dexgrasp_validate::{validate_records, ValidateConfig};
 const BATCH: u64 = 8;
 
 fn bench_pipeline(c: &mut Criterion) {
-    let loaded = LoadedObject {
-        category: "hammer".into(),
-        mesh: examples::hammer(),
-        real_size: None,
-        label_checksum: None,
-        repairs: Vec::new(),
-    };
+    let loaded = LoadedObject::in_memory("hammer", examples::hammer());
     let object = prepare(loaded, &PrepareConfig::default()).expect("the example hammer prepares");
     let hand = HandModel::builtin("shadow_right").expect("built-in hand");
     let part = object.part_index("handle").expect("the hammer has a handle");

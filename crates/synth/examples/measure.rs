@@ -27,13 +27,7 @@ fn main() {
     ];
     for (name, mesh) in examples::all() {
         let Some(&(_, part_name)) = targets.iter().find(|(n, _)| *n == name) else { continue };
-        let loaded = LoadedObject {
-            category: name.into(),
-            mesh,
-            real_size: None,
-            label_checksum: None,
-            repairs: Vec::new(),
-        };
+        let loaded = LoadedObject::in_memory(name, mesh);
         let object = prepare(loaded, &PrepareConfig::default()).expect("example prepares");
         let Some(part) = object.part_index(part_name) else { continue };
         for style in [Style::Wrap, Style::Pinch] {

@@ -37,13 +37,7 @@ fn main() {
         .find(|(n, _)| *n == name)
         .map(|(_, m)| m)
         .expect("an example object");
-    let loaded = LoadedObject {
-        category: name.into(),
-        mesh,
-        real_size: None,
-        label_checksum: None,
-        repairs: Vec::new(),
-    };
+    let loaded = LoadedObject::in_memory(name, mesh);
     let object = prepare(loaded, &PrepareConfig::default()).expect("example prepares");
     let part = object.part_index(part_name).expect("part");
 

@@ -122,7 +122,7 @@ mod tests {
         let good =
             Quality { max_tip_distance: 0.001, max_penetration: 0.0, touches_other_part: false };
         let far = Quality { max_tip_distance: 0.02, ..good };
-        let deep = Quality { max_penetration: 0.004, ..good };
+        let deep = Quality { max_penetration: MAX_PENETRATION + 0.001, ..good };
         let other = Quality { touches_other_part: true, ..good };
         let counts = QualityCounts::of(&[good, far, deep, other]);
         assert_eq!(

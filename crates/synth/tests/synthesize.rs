@@ -10,13 +10,7 @@ use dexgrasp_synth::{candidate_record, synthesize, to_state, SynthConfig, SynthE
 fn mug() -> &'static PreparedObject {
     static MUG: OnceLock<PreparedObject> = OnceLock::new();
     MUG.get_or_init(|| {
-        let loaded = LoadedObject {
-            category: "mug".into(),
-            mesh: examples::mug(),
-            real_size: None,
-            label_checksum: None,
-            repairs: Vec::new(),
-        };
+        let loaded = LoadedObject::in_memory("mug", examples::mug());
         // Coarser than production so the suite stays fast on two cores.
         let cfg = PrepareConfig {
             samples_per_part: 512,

@@ -13,13 +13,7 @@ use dexgrasp_validate::{
 #[test]
 fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start() {
     let hand = HandModel::builtin("shadow_right").expect("built-in hand");
-    let loaded = LoadedObject {
-        category: "hammer".into(),
-        mesh: examples::hammer(),
-        real_size: None,
-        label_checksum: None,
-        repairs: Vec::new(),
-    };
+    let loaded = LoadedObject::in_memory("hammer", examples::hammer());
     let object = prepare(loaded, &PrepareConfig::default()).expect("the example hammer prepares");
     let part = object.part_index("handle").expect("the hammer has a handle");
     let config = SynthConfig::default();

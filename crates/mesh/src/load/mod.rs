@@ -70,6 +70,20 @@ pub struct LoadedObject {
     pub repairs: Vec<Repair>,
 }
 
+impl LoadedObject {
+    /// An object built in code rather than read from a file (the bundled examples, tests):
+    /// no real size, no label checksum, no repairs.
+    pub fn in_memory(category: &str, mesh: RawMesh) -> Self {
+        Self {
+            category: category.to_owned(),
+            mesh,
+            real_size: None,
+            label_checksum: None,
+            repairs: Vec::new(),
+        }
+    }
+}
+
 /// A mesh as parsed, before validation: indices unchecked, one group index per face.
 #[derive(Debug, Default)]
 pub(crate) struct Soup {
