@@ -175,8 +175,8 @@ pub struct SimConfig {
     /// How the finger links are joined and driven in rapier (see `sim.rs`).
     pub articulation: Articulation,
     /// Time constant `T` of the joint servos of [`Articulation::Impulse`], seconds: a free
-    /// finger approaches its target as `e^(−t/T)`. 20 ms tracks the closing waypoints (40 ms
-    /// apart) without overshoot.
+    /// finger approaches its target as `e^(−t/T)`. 20 ms is half the time between closing
+    /// waypoints (40 ms); `sim::tests` checks free fingers settle on their targets.
     pub servo_time_constant_s: f64,
     /// PGS iterations inside each solver substep. 4 instead of rapier's 1: the joint servos and
     /// the contacts they press are solved together, and with one iteration the two-pad gripper
