@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dexgrasp_store::test_suite::fixtures;
-use dexgrasp_store::testing::TestDatabase;
-use dexgrasp_store::{ClaimRequest, Completion, NewBatch, NewJob, PgStore, PgStoreConfig, Store};
+use dexgrasp_store::testing::bench_store;
+use dexgrasp_store::{ClaimRequest, Completion, NewBatch, NewJob, PgStore, Store};
 
 /// Jobs per measured iteration of `noop_jobs`.
 const JOBS: usize = 2000;
@@ -72,15 +72,7 @@ async fn drain(store: Arc<PgStore>) -> u64 {
 }
 
 fn benches(c: &mut Criterion) {
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .expect("runtime");
-    let db = runtime
-        .block_on(TestDatabase::create(CLAIMERS as u32 + 4))
-        .expect("test database (hint: is PostgreSQL running?)");
-    let store = Arc::new(PgStore::new(db.pool().clone(), PgStoreConfig::default()));
+    let (runtime, db, store) = bench_store(CLAIMERS as u32 + 4);
 
     let mut group = c.benchmark_group("store");
     group.sample_size(10);

@@ -5,7 +5,9 @@
 //! a random name on it, applies the migrations, and drops it (with `FORCE`) when finished — also
 //! when the test panics, from `Drop`.
 
-use crate::{PgPool, StoreError};
+use std::sync::Arc;
+
+use crate::{PgPool, PgStore, PgStoreConfig, StoreError};
 
 /// Environment variable naming the test server.
 pub const TEST_DATABASE_URL_VAR: &str = "DEXGRASP_TEST_DATABASE_URL";
@@ -109,6 +111,22 @@ impl Drop for TestDatabase {
         });
         let _ = dropper.join();
     }
+}
+
+/// What the store and coordinator benchmarks start from: a two-worker tokio runtime (this
+/// machine's two cores), a fresh test database whose pool holds `max_connections`, and a
+/// [`PgStore`] on it with the default settings. Panics with a hint when the server is down.
+pub fn bench_store(max_connections: u32) -> (tokio::runtime::Runtime, TestDatabase, Arc<PgStore>) {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    let db = runtime
+        .block_on(TestDatabase::create(max_connections))
+        .expect("test database (hint: is PostgreSQL running?)");
+    let store = Arc::new(PgStore::new(db.pool().clone(), PgStoreConfig::default()));
+    (runtime, db, store)
 }
 
 #[cfg(test)]

@@ -9,7 +9,6 @@
 //! Short run: `cargo bench -p dexgrasp-coordinator --bench grpc -- --warm-up-time 1 --measurement-time 5`
 
 use std::net::SocketAddr;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -20,8 +19,8 @@ use dexgrasp_pipeline::{ArtifactSet, JobKind};
 use dexgrasp_proto::auth::BearerToken;
 use dexgrasp_proto::v1::worker_service_client::WorkerServiceClient;
 use dexgrasp_proto::v1::{CompleteRequest, LeaseRequest};
-use dexgrasp_store::testing::TestDatabase;
-use dexgrasp_store::{BatchOptions, PgStore, PgStoreConfig, Store};
+use dexgrasp_store::testing::bench_store;
+use dexgrasp_store::{BatchOptions, Store};
 
 /// Jobs per measured iteration.
 const JOBS: usize = 2000;
@@ -84,15 +83,7 @@ async fn work(url: String, worker: usize) -> u64 {
 }
 
 fn benches(c: &mut Criterion) {
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .expect("runtime");
-    let db = runtime
-        .block_on(TestDatabase::create(CLIENTS as u32 + 4))
-        .expect("test database (hint: is PostgreSQL running?)");
-    let store = Arc::new(PgStore::new(db.pool().clone(), PgStoreConfig::default()));
+    let (runtime, db, store) = bench_store(CLIENTS as u32 + 4);
     let loopback: SocketAddr = "127.0.0.1:0".parse().expect("address");
     let config = CoordinatorConfig::new(loopback, loopback, TOKEN)
         .with_lease_duration(Duration::from_secs(600));
