@@ -1,7 +1,8 @@
 //! Store throughput on a fresh database of the test server (`DEXGRASP_TEST_DATABASE_URL`):
 //!
 //! - `noop_jobs`: no-op jobs through claim → complete, several claimers at once (jobs/s);
-//! - `grasp_ingest`: grasp rows ingested by completions (rows/s).
+//! - `grasp_ingest`: grasp rows ingested by completions, one at a time (rows/s);
+//! - `grasp_ingest_2_concurrent`: the same with two completions in flight (rows/s).
 //!
 //! Short run: `cargo bench -p dexgrasp-store --bench engine -- --warm-up-time 1 --measurement-time 5`
 
@@ -108,6 +109,44 @@ fn benches(c: &mut Criterion) {
                     let completion = Completion { grasps, ..Completion::default() };
                     let start = Instant::now();
                     store.complete(job.lease, completion).await.expect("complete");
+                    elapsed += start.elapsed();
+                }
+                elapsed
+            })
+        })
+    });
+    // Completions arrive from many workers at once; two at a time (this machine's cores) shows
+    // how far concurrent completions add up.
+    group.throughput(Throughput::Elements(2 * GRASPS));
+    group.bench_function("grasp_ingest_2_concurrent", |b| {
+        b.iter_custom(|iters| {
+            runtime.block_on(async {
+                let mut elapsed = Duration::ZERO;
+                for _ in 0..iters {
+                    store.create_batch(noop_batch(2)).await.expect("create");
+                    let jobs = fixtures::claim(store.as_ref(), "bench", 2).await;
+                    assert_eq!(jobs.len(), 2);
+                    let completions: Vec<_> = jobs
+                        .into_iter()
+                        .map(|job| {
+                            let seed = next_seed.fetch_add(1, Ordering::Relaxed);
+                            let grasps = (0..GRASPS)
+                                .map(|i| fixtures::grasp("handle", "wrap", seed, i))
+                                .collect();
+                            (job.lease, Completion { grasps, ..Completion::default() })
+                        })
+                        .collect();
+                    let start = Instant::now();
+                    let tasks: Vec<_> = completions
+                        .into_iter()
+                        .map(|(lease, completion)| {
+                            let store = store.clone();
+                            tokio::spawn(async move { store.complete(lease, completion).await })
+                        })
+                        .collect();
+                    for task in tasks {
+                        task.await.expect("task").expect("complete");
+                    }
                     elapsed += start.elapsed();
                 }
                 elapsed

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use dexgrasp_store::test_suite::{fixtures, Backend, RETRY_POLICY};
 use dexgrasp_store::testing::TestDatabase;
-use dexgrasp_store::{Completion, PgStore, PgStoreConfig, Store};
+use dexgrasp_store::{CompleteOutcome, Completion, PgStore, PgStoreConfig, Store};
 use sqlx::Row;
 
 async fn postgres() -> Backend {
@@ -20,37 +20,80 @@ async fn postgres() -> Backend {
 dexgrasp_store::store_test_suite!(postgres);
 
 /// The grasp row's columns are taken from the record (and the object's category when the record
-/// names none), so the REST filters see what the JSON says.
+/// names none), so the REST filters see what the JSON says. Checked on both ingestion paths: a
+/// completion of new candidates (binary `COPY`) and one that repeats a stored candidate
+/// (`INSERT … ON CONFLICT DO NOTHING` after the copy's unique violation).
 #[tokio::test]
 async fn grasp_columns_mirror_the_record() {
     let db = TestDatabase::create(4).await.expect("test database");
     let store = PgStore::new(db.pool().clone(), PgStoreConfig::default());
     let batch = fixtures::batch(1, 0, 3);
     store.create_batch(batch.clone()).await.expect("create");
-    let job = fixtures::claim(&store, "w", 1).await.remove(0);
-    let mut named = fixtures::grasp("handle", "pinch", 3, 11);
-    named.object = "teapot".into();
-    let mut unnamed = fixtures::grasp("body", "wrap", 3, 12);
-    unnamed.object = String::new();
-    if let Some(v) = unnamed.validation.as_mut() {
-        v.contact_fingers.clear();
-        v.valid = false;
-    }
-    let mut bare = fixtures::grasp("body", "wrap", 3, 13);
-    bare.validation = None;
-    let completion =
-        Completion { grasps: vec![named.clone(), unnamed, bare], ..Completion::default() };
-    store.complete(job.lease, completion).await.expect("complete");
+    let shard = |first: u64| {
+        let mut named = fixtures::grasp("handle", "pinch", 3, first);
+        named.object = "teapot".into();
+        let mut unnamed = fixtures::grasp("body", "wrap", 3, first + 1);
+        unnamed.object = String::new();
+        if let Some(v) = unnamed.validation.as_mut() {
+            v.contact_fingers.clear();
+            v.valid = false;
+        }
+        let mut bare = fixtures::grasp("body", "wrap", 3, first + 2);
+        bare.validation = None;
+        vec![named, unnamed, bare]
+    };
 
+    let first = shard(11);
+    let job = fixtures::claim(&store, "w", 1).await.remove(0);
+    let follow = dexgrasp_store::NewJob::new("noop", "second", serde_json::json!({}));
+    let completion =
+        Completion { grasps: first.clone(), follow_ups: vec![follow], ..Completion::default() };
+    let done = store.complete(job.lease, completion).await.expect("complete");
+    assert!(matches!(done, CompleteOutcome::Completed { grasps_inserted: 3, .. }), "{done:?}");
+    check_grasp_rows(&db, 11, &first, batch.objects[0].id, batch.id, job.lease.job_id).await;
+
+    // The second shard repeats the first shard's `bare` candidate: the copy fails on the unique
+    // key and the whole shard takes the general path, skipping only the repeat.
+    let second_job = fixtures::claim(&store, "w", 1).await.remove(0);
+    let mut second = shard(21);
+    second.push(first[2].clone());
+    let completion = Completion { grasps: second.clone(), ..Completion::default() };
+    let done = store.complete(second_job.lease, completion).await.expect("complete");
+    assert!(
+        matches!(done, CompleteOutcome::Completed { grasps_inserted: 3, grasps_existing: 1, .. }),
+        "{done:?}"
+    );
+    check_grasp_rows(&db, 21, &second[..3], batch.objects[0].id, batch.id, second_job.lease.job_id)
+        .await;
+    let total: i64 = sqlx::query_scalar("SELECT count(*) FROM grasps")
+        .fetch_one(db.pool())
+        .await
+        .expect("count");
+    assert_eq!(total, 6);
+    drop(store);
+    db.drop_database().await.expect("drop");
+}
+
+/// The rows `init_index` `first..first + 3` hold the columns of `shard` (named, unnamed, bare).
+async fn check_grasp_rows(
+    db: &TestDatabase,
+    first: i64,
+    shard: &[dexgrasp_format::GraspRecord],
+    object: uuid::Uuid,
+    batch: uuid::Uuid,
+    job: i64,
+) {
     let rows = sqlx::query(
         "SELECT category, part, style, q1, pen_mm, spen_mm, contact_fingers, caption, seed,
-                init_index, valid, record::jsonb->>'part', object_id, batch_id, job_id
-         FROM grasps ORDER BY init_index",
+                init_index, valid, record::jsonb->>'part', object_id, batch_id, job_id, record
+         FROM grasps WHERE init_index BETWEEN $1 AND $1 + 2 ORDER BY init_index",
     )
+    .bind(first)
     .fetch_all(db.pool())
     .await
     .expect("rows");
     assert_eq!(rows.len(), 3);
+    let named = &shard[0];
     let v = named.validation.as_ref().expect("validated");
     let r = &rows[0];
     assert_eq!(r.get::<String, _>(0), "teapot");
@@ -60,12 +103,16 @@ async fn grasp_columns_mirror_the_record() {
     assert_eq!(r.get::<Option<f64>, _>(5), Some(0.5));
     assert_eq!(r.get::<Vec<String>, _>(6), ["thumb", "index", "palm"]);
     assert_eq!(r.get::<String, _>(7), v.caption);
-    assert_eq!((r.get::<i64, _>(8), r.get::<i64, _>(9)), (3, 11));
+    assert_eq!((r.get::<i64, _>(8), r.get::<i64, _>(9)), (3, first));
     assert!(r.get::<bool, _>(10));
     assert_eq!(r.get::<String, _>(11), "handle");
-    assert_eq!(r.get::<uuid::Uuid, _>(12), batch.objects[0].id);
-    assert_eq!(r.get::<uuid::Uuid, _>(13), batch.id);
-    assert_eq!(r.get::<Option<i64>, _>(14), Some(job.lease.job_id));
+    assert_eq!(r.get::<uuid::Uuid, _>(12), object);
+    assert_eq!(r.get::<uuid::Uuid, _>(13), batch);
+    assert_eq!(r.get::<Option<i64>, _>(14), Some(job));
+    for (row, record) in rows.iter().zip(shard) {
+        let text = serde_json::to_string(record).expect("serialise");
+        assert_eq!(row.get::<String, _>(15), text, "record stored byte for byte");
+    }
 
     let unnamed_row = &rows[1];
     assert_eq!(unnamed_row.get::<String, _>(0), "mug", "falls back to the object's category");
@@ -73,9 +120,9 @@ async fn grasp_columns_mirror_the_record() {
     assert!(!unnamed_row.get::<bool, _>(10));
     let bare_row = &rows[2];
     assert_eq!(bare_row.get::<Option<f64>, _>(3), None);
+    assert_eq!(bare_row.get::<Option<f64>, _>(5), None);
+    assert_eq!(bare_row.get::<String, _>(7), "");
     assert!(!bare_row.get::<bool, _>(10));
-    drop(store);
-    db.drop_database().await.expect("drop");
 }
 
 /// Applying the migrations twice is harmless (every coordinator replica applies them at start).

@@ -1,6 +1,13 @@
-//! Bulk grasp ingestion: one `INSERT … SELECT FROM UNNEST(arrays)` per completion, idempotent
-//! on `(object, part, style, seed, init_index)`. The record is stored as the text serde_json
-//! wrote (migration 0003): no server-side JSON parse on the ingest path.
+//! Bulk grasp ingestion, idempotent on `(object, part, style, seed, init_index)`.
+//!
+//! The fast path streams the rows with `COPY grasps … FROM STDIN (FORMAT binary)` inside a
+//! savepoint: no SQL parse of per-row values, no text parse of numbers or arrays, and no
+//! `UNNEST` of twelve parameter arrays. `COPY` cannot skip conflicting rows, so when a candidate
+//! is stored already (a re-ingested shard, overlapping shards) the unique key rejects the copy,
+//! the savepoint is rolled back and the rows go through the general path, one
+//! `INSERT … SELECT FROM UNNEST(arrays) … ON CONFLICT DO NOTHING`. Either way the grasps commit
+//! with the rest of the completion. The record is stored as the text serde_json wrote
+//! (migration 0003): no server-side JSON parse.
 
 use dexgrasp_format::GraspRecord;
 use sqlx::PgConnection;
@@ -8,11 +15,70 @@ use uuid::Uuid;
 
 use crate::{JobId, StoreError};
 
-/// Separates contact finger names inside one array element; PostgreSQL arrays must be
-/// rectangular, so each row's fingers travel as one string split back with `string_to_array`.
+/// Separates contact finger names inside one array element of the general path; PostgreSQL
+/// arrays must be rectangular, so each row's fingers travel as one string split back with
+/// `string_to_array`.
 const FINGER_SEPARATOR: char = '\u{1f}';
 
-/// Inserts `grasps` for `object_id`; returns how many rows were new.
+/// PostgreSQL's `unique_violation`.
+const UNIQUE_VIOLATION: &str = "23505";
+
+/// Type oid of `text`, for the element type of binary `text[]` values.
+const TEXT_OID: i32 = 25;
+
+/// The columns both paths write, in this order.
+const COLUMNS: &str = "object_id, batch_id, job_id, category, part, style, q1, pen_mm, spen_mm, \
+                       contact_fingers, caption, seed, init_index, valid, record";
+
+/// One grasp's column values, as both paths bind them.
+struct Row<'a> {
+    category: &'a str,
+    part: &'a str,
+    style: &'a str,
+    q1: Option<f64>,
+    pen_mm: Option<f64>,
+    spen_mm: Option<f64>,
+    fingers: &'a [String],
+    caption: &'a str,
+    seed: i64,
+    index: i64,
+    valid: bool,
+    record: String,
+}
+
+fn rows_of(grasps: &[GraspRecord]) -> Result<Vec<Row<'_>>, StoreError> {
+    let to_i64 = |v: u64, what: &str| {
+        i64::try_from(v).map_err(|_| {
+            StoreError::InvalidInput(format!(
+                "grasp {what} {v} does not fit a signed 64-bit column"
+            ))
+        })
+    };
+    grasps
+        .iter()
+        .map(|g| {
+            let v = g.validation.as_ref();
+            Ok(Row {
+                category: g.object.as_str(),
+                part: g.part.as_str(),
+                style: g.style.as_str(),
+                q1: v.map(|v| v.q1),
+                pen_mm: v.map(|v| v.pen_mm),
+                spen_mm: v.map(|v| v.spen_mm),
+                fingers: v.map(|v| v.contact_fingers.as_slice()).unwrap_or_default(),
+                caption: v.map(|v| v.caption.as_str()).unwrap_or(""),
+                seed: to_i64(g.seed, "seed")?,
+                index: to_i64(g.index, "index")?,
+                valid: v.is_some_and(|v| v.valid),
+                record: serde_json::to_string(g)
+                    .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}")))?,
+            })
+        })
+        .collect()
+}
+
+/// Inserts `grasps` for `object_id`; returns how many rows were new. Nothing is inserted when the
+/// object does not exist. A record without an object category takes the object's.
 pub(super) async fn insert_grasps(
     conn: &mut PgConnection,
     object_id: Uuid,
@@ -23,58 +89,151 @@ pub(super) async fn insert_grasps(
     if grasps.is_empty() {
         return Ok(0);
     }
-    let n = grasps.len();
-    let mut category = Vec::with_capacity(n);
-    let mut part = Vec::with_capacity(n);
-    let mut style = Vec::with_capacity(n);
-    let mut q1 = Vec::with_capacity(n);
-    let mut pen = Vec::with_capacity(n);
-    let mut spen = Vec::with_capacity(n);
-    let mut fingers = Vec::with_capacity(n);
-    let mut caption = Vec::with_capacity(n);
-    let mut seed = Vec::with_capacity(n);
-    let mut index = Vec::with_capacity(n);
-    let mut valid = Vec::with_capacity(n);
-    let mut record = Vec::with_capacity(n);
-    for g in grasps {
-        let to_i64 = |v: u64, what: &str| {
-            i64::try_from(v).map_err(|_| {
-                StoreError::InvalidInput(format!(
-                    "grasp {what} {v} does not fit a signed 64-bit column"
-                ))
-            })
-        };
-        seed.push(to_i64(g.seed, "seed")?);
-        index.push(to_i64(g.index, "index")?);
-        category.push(g.object.as_str());
-        part.push(g.part.as_str());
-        style.push(g.style.as_str());
-        let v = g.validation.as_ref();
-        q1.push(v.map(|v| v.q1));
-        pen.push(v.map(|v| v.pen_mm));
-        spen.push(v.map(|v| v.spen_mm));
-        let joined =
-            v.map(|v| v.contact_fingers.join(&FINGER_SEPARATOR.to_string())).unwrap_or_default();
-        fingers.push(joined);
-        caption.push(v.map(|v| v.caption.as_str()).unwrap_or(""));
-        valid.push(v.is_some_and(|v| v.valid));
-        record.push(
-            serde_json::to_string(g)
-                .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}")))?,
-        );
+    let rows = rows_of(grasps)?;
+    let category: Option<String> = sqlx::query_scalar("SELECT category FROM objects WHERE id = $1")
+        .bind(object_id)
+        .fetch_optional(&mut *conn)
+        .await?;
+    let Some(category) = category else { return Ok(0) };
+
+    sqlx::query("SAVEPOINT grasp_copy").execute(&mut *conn).await?;
+    let data = copy_data(object_id, batch_id, job_id, &category, &rows)?;
+    match copy_in(conn, &data).await {
+        Ok(n) => {
+            sqlx::query("RELEASE SAVEPOINT grasp_copy").execute(&mut *conn).await?;
+            Ok(n)
+        }
+        Err(sqlx::Error::Database(e)) if e.code().as_deref() == Some(UNIQUE_VIOLATION) => {
+            sqlx::query("ROLLBACK TO SAVEPOINT grasp_copy").execute(&mut *conn).await?;
+            sqlx::query("RELEASE SAVEPOINT grasp_copy").execute(&mut *conn).await?;
+            insert_skipping_existing(conn, object_id, batch_id, job_id, &category, &rows).await
+        }
+        Err(e) => Err(e.into()),
     }
-    let done = sqlx::query(
-        "INSERT INTO grasps (object_id, batch_id, job_id, category, part, style, q1, pen_mm, spen_mm,
-                             contact_fingers, caption, seed, init_index, valid, record)
-         SELECT $1, $2, $3,
-                COALESCE(NULLIF(t.c, ''), o.category), t.p, t.s, t.q, t.pe, t.sp,
+}
+
+async fn copy_in(conn: &mut PgConnection, data: &[u8]) -> Result<u64, sqlx::Error> {
+    let mut copy =
+        conn.copy_in_raw(&format!("COPY grasps ({COLUMNS}) FROM STDIN (FORMAT binary)")).await?;
+    copy.send(data).await?;
+    copy.finish().await
+}
+
+/// The rows in PostgreSQL's binary `COPY` format (header, one tuple per row, trailer).
+fn copy_data(
+    object_id: Uuid,
+    batch_id: Uuid,
+    job_id: JobId,
+    default_category: &str,
+    rows: &[Row<'_>],
+) -> Result<Vec<u8>, StoreError> {
+    let estimate: usize = rows.iter().map(|r| r.record.len() + r.caption.len() + 256).sum();
+    let mut out = CopyWriter(Vec::with_capacity(estimate + 32));
+    out.0.extend_from_slice(b"PGCOPY\n\xff\r\n\0");
+    out.i32(0); // flags: no oids
+    out.i32(0); // header extension length
+    for row in rows {
+        out.i16(15);
+        out.field(object_id.as_bytes())?;
+        out.field(batch_id.as_bytes())?;
+        out.field(&job_id.to_be_bytes())?;
+        let category = if row.category.is_empty() { default_category } else { row.category };
+        out.field(category.as_bytes())?;
+        out.field(row.part.as_bytes())?;
+        out.field(row.style.as_bytes())?;
+        for value in [row.q1, row.pen_mm, row.spen_mm] {
+            match value {
+                Some(v) => out.field(&v.to_bits().to_be_bytes())?,
+                None => out.i32(-1),
+            }
+        }
+        out.text_array(row.fingers)?;
+        out.field(row.caption.as_bytes())?;
+        out.field(&row.seed.to_be_bytes())?;
+        out.field(&row.index.to_be_bytes())?;
+        out.field(&[u8::from(row.valid)])?;
+        out.field(row.record.as_bytes())?;
+    }
+    out.i16(-1);
+    Ok(out.0)
+}
+
+struct CopyWriter(Vec<u8>);
+
+impl CopyWriter {
+    fn i16(&mut self, v: i16) {
+        self.0.extend_from_slice(&v.to_be_bytes());
+    }
+
+    fn i32(&mut self, v: i32) {
+        self.0.extend_from_slice(&v.to_be_bytes());
+    }
+
+    fn len(n: usize) -> Result<i32, StoreError> {
+        i32::try_from(n).map_err(|_| {
+            StoreError::InvalidInput(format!("grasp field of {n} bytes exceeds the 1 GiB limit"))
+        })
+    }
+
+    fn field(&mut self, bytes: &[u8]) -> Result<(), StoreError> {
+        self.i32(Self::len(bytes.len())?);
+        self.0.extend_from_slice(bytes);
+        Ok(())
+    }
+
+    /// A one-dimensional `text[]` (zero dimensions when empty, as PostgreSQL writes `'{}'`).
+    fn text_array(&mut self, items: &[String]) -> Result<(), StoreError> {
+        let body: usize = items.iter().map(|s| 4 + s.len()).sum();
+        let header = if items.is_empty() { 12 } else { 20 };
+        self.i32(Self::len(header + body)?);
+        self.i32(i32::from(!items.is_empty())); // dimensions
+        self.i32(0); // no nulls
+        self.i32(TEXT_OID);
+        if !items.is_empty() {
+            self.i32(Self::len(items.len())?);
+            self.i32(1); // lower bound
+        }
+        for item in items {
+            self.field(item.as_bytes())?;
+        }
+        Ok(())
+    }
+}
+
+/// The general path: rows whose candidate is stored already are skipped.
+async fn insert_skipping_existing(
+    conn: &mut PgConnection,
+    object_id: Uuid,
+    batch_id: Uuid,
+    job_id: JobId,
+    default_category: &str,
+    rows: &[Row<'_>],
+) -> Result<u64, StoreError> {
+    let separator = FINGER_SEPARATOR.to_string();
+    let category: Vec<&str> = rows
+        .iter()
+        .map(|r| if r.category.is_empty() { default_category } else { r.category })
+        .collect();
+    let part: Vec<&str> = rows.iter().map(|r| r.part).collect();
+    let style: Vec<&str> = rows.iter().map(|r| r.style).collect();
+    let q1: Vec<Option<f64>> = rows.iter().map(|r| r.q1).collect();
+    let pen: Vec<Option<f64>> = rows.iter().map(|r| r.pen_mm).collect();
+    let spen: Vec<Option<f64>> = rows.iter().map(|r| r.spen_mm).collect();
+    let fingers: Vec<String> = rows.iter().map(|r| r.fingers.join(&separator)).collect();
+    let caption: Vec<&str> = rows.iter().map(|r| r.caption).collect();
+    let seed: Vec<i64> = rows.iter().map(|r| r.seed).collect();
+    let index: Vec<i64> = rows.iter().map(|r| r.index).collect();
+    let valid: Vec<bool> = rows.iter().map(|r| r.valid).collect();
+    let record: Vec<&str> = rows.iter().map(|r| r.record.as_str()).collect();
+    let done = sqlx::query(&format!(
+        "INSERT INTO grasps ({COLUMNS})
+         SELECT $1, $2, $3, t.c, t.p, t.s, t.q, t.pe, t.sp,
                 string_to_array(t.f, E'\\x1f'), t.cap, t.sd, t.ix, t.v, t.r
          FROM UNNEST($4::text[], $5::text[], $6::text[], $7::float8[], $8::float8[], $9::float8[],
                      $10::text[], $11::text[], $12::bigint[], $13::bigint[], $14::bool[], $15::text[])
               AS t(c, p, s, q, pe, sp, f, cap, sd, ix, v, r)
-         CROSS JOIN (SELECT category FROM objects WHERE id = $1) AS o
-         ON CONFLICT ON CONSTRAINT grasps_candidate_key DO NOTHING",
-    )
+         ON CONFLICT ON CONSTRAINT grasps_candidate_key DO NOTHING"
+    ))
     .bind(object_id)
     .bind(batch_id)
     .bind(job_id)

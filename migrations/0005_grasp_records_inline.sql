@@ -1,0 +1,11 @@
+-- Keep grasp records in the heap row, uncompressed, unless the row outgrows a page.
+--
+-- A validated record is ~2.6 kB of JSON text, just above PostgreSQL's default 2 kB TOAST
+-- threshold, so every inserted row was compressed and moved to the TOAST table (a second heap
+-- and index insert per row), and every read fetched and decompressed it back. With the target
+-- at its maximum (8160 bytes) rows stay inline; only records beyond ~8 kB are still toasted.
+-- Together with the store's binary COPY path this took `grasp_ingest` (5 000 rows of ~2.6 kB
+-- per completion) from 20-21 k to 24-26 k rows/s on a 2-core machine; reads of a record no
+-- longer go through the TOAST index. The cost is disk: records are stored uncompressed (lz4
+-- saved only ~1.3x on this float-heavy JSON).
+ALTER TABLE grasps SET (toast_tuple_target = 8160);
