@@ -41,12 +41,26 @@ pub async fn migrate(pool: &PgPool) -> Result<(), StoreError> {
     Ok(())
 }
 
-/// Opens a connection pool of at most `max_connections` to `database_url`.
+/// Planner cost of a non-sequential page fetch on dexgrasp's sessions (PostgreSQL's default is
+/// 4, tuned for spinning disks; 1.1 is the usual figure for SSDs and cached data).
+///
+/// It decides the plan of filtered grasp pages: `WHERE category = … AND style = … ORDER BY id
+/// LIMIT n` can walk the primary key and filter (cheap only when the filter matches most rows)
+/// or walk `(category, style, id)` (bounded by the matching rows). That index's order is not the
+/// heap's, so at cost 4 the planner priced its heap fetches as random disk reads and walked the
+/// primary key instead: on 1 M grasps with 1 in 16 matching, 1 681 rows read per 100 returned
+/// and 4x the execution time of the index plan.
+pub const RANDOM_PAGE_COST: &str = "1.1";
+
+/// Opens a connection pool of at most `max_connections` to `database_url`. Its sessions plan
+/// with [`RANDOM_PAGE_COST`].
 pub async fn connect(database_url: &str, max_connections: u32) -> Result<PgPool, StoreError> {
+    let options = <sqlx::postgres::PgConnectOptions as std::str::FromStr>::from_str(database_url)?
+        .options([("random_page_cost", RANDOM_PAGE_COST)]);
     let pool = sqlx::postgres::PgPoolOptions::new()
         .max_connections(max_connections.max(1))
         .acquire_timeout(std::time::Duration::from_secs(10))
-        .connect(database_url)
+        .connect_with(options)
         .await?;
     Ok(pool)
 }

@@ -44,8 +44,9 @@ pub struct Args {
     /// How long a graceful shutdown waits for in-flight requests, seconds.
     #[arg(long, env = "DEXGRASP_DRAIN_TIMEOUT_SECONDS", default_value_t = 30.0)]
     drain_timeout_seconds: f64,
-    /// Database connections.
-    #[arg(long, env = "DEXGRASP_DATABASE_CONNECTIONS", default_value_t = 16)]
+    /// Database sessions of this coordinator (claims, completions and the REST API together);
+    /// about 4 × the database host's cores (docs/operations.md).
+    #[arg(long, env = "DEXGRASP_DATABASE_CONNECTIONS", default_value_t = 8)]
     database_connections: u32,
 }
 
