@@ -51,6 +51,17 @@ pub struct EnergyConfig {
     /// Barrier threshold `d_thr`: samples of other parts farther than this from a fingertip
     /// cost nothing, metres.
     pub barrier_threshold: f64,
+    /// Weight of the part barrier on every collision sphere's centre (`E_bar_links`, m², the
+    /// same `b(d, d_thr)` summed over the other parts' samples within `d_thr` of each centre).
+    /// An extension of the paper, whose barrier acts on the fingertips only: on a small part
+    /// next to a big one (a mug's handle) nothing then keeps the knuckles and the palm off the
+    /// big part, and the candidates touch it. Off (0) by default: on the example mug's handle,
+    /// 32 candidates, 10 000 halves the part-alignment rejections (wrap 31 → 22, pinch 31 → 15)
+    /// but no candidate passes yet (the fingertips stay 5–8 cm from so small a part), while
+    /// synthesis slows from 70 to 32 candidates/s; on the hammer's handle 1 000 changes nothing
+    /// (5 of 32 valid either way) (`cargo run --release -p dexgrasp-synth --example tune --
+    /// mug handle pinch 32 '{"energy":{"w_bar_links":10000}}'`).
+    pub w_bar_links: f64,
     /// `τ_FC`: the QP force residual is used only below this (same units as `E_fc`). The default
     /// (10, above any residual of at most 7 unit contacts with lever arms under a metre) with
     /// `τ_f = 0` always takes the QP branch: the plain DFC `‖Σ aᵢ‖` with unit forces on all of
@@ -81,6 +92,7 @@ impl Default for EnergyConfig {
             w_palm: 10.0,
             palm_distance: 0.002,
             barrier_threshold: 0.02,
+            w_bar_links: 0.0,
             tau_fc: 10.0,
             tau_f: 0.0,
             fc_resolve_every: 1,
@@ -202,6 +214,7 @@ impl SynthConfig {
         let nonneg = [
             ("energy.w_fc", e.w_fc),
             ("energy.w_bar", e.w_bar),
+            ("energy.w_bar_links", e.w_bar_links),
             ("energy.w_dis", e.w_dis),
             ("energy.w_reg", e.w_reg),
             ("energy.w_limit", e.w_limit),

@@ -1,7 +1,7 @@
 //! The total grasp energy of one hand pose against one object part, with its analytic gradient
 //! (DexVLG paper §4.3 and appendix A):
 //!
-//! `E = w_fc·E_fc + w_bar·E_bar + w_dis·E_dis + w_reg·(w_limit·E_limit + w_pen·E_pen + w_spen·E_spen + w_dir·E_dir)`.
+//! `E = w_fc·E_fc + w_bar·E_bar + w_bar_links·E_bar_links + w_dis·E_dis + w_reg·(w_limit·E_limit + w_pen·E_pen + w_spen·E_spen + w_dir·E_dir)`.
 //!
 //! **Contacts.** Each of the style's contact candidates `xᵢ` (hand crate) is paired with the
 //! object's surface through the signed-distance field: its distance `d(xᵢ)` and the inward
@@ -86,6 +86,8 @@ pub struct EnergyTerms {
     pub fc: f64,
     /// `E_bar` (m²).
     pub bar: f64,
+    /// `E_bar_links`, the barrier on the collision spheres' centres (m²).
+    pub bar_links: f64,
     /// `E_dis` (m).
     pub dis: f64,
     /// `E_pen` (m).
@@ -100,11 +102,12 @@ pub struct EnergyTerms {
 
 impl EnergyTerms {
     /// `(name, value)` pairs in record order: `total`, then the terms.
-    pub fn named(&self) -> [(&'static str, f64); 8] {
+    pub fn named(&self) -> [(&'static str, f64); 9] {
         [
             ("total", self.total),
             ("fc", self.fc),
             ("bar", self.bar),
+            ("bar_links", self.bar_links),
             ("dis", self.dis),
             ("pen", self.pen),
             ("spen", self.spen),
@@ -140,6 +143,7 @@ pub struct GraspProblem<'a, F: ObjectField> {
     spen_groups: Vec<SpenGroup>,
     d_centers: Vec<Vector3<f64>>,
     d_spen: Vec<Vector3<f64>>,
+    d_bar_links: Vec<Vector3<f64>>,
 }
 
 impl<'a, F: ObjectField> GraspProblem<'a, F> {
@@ -185,6 +189,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             ],
             d_centers: vec![Vector3::zeros(); spheres.len()],
             d_spen: vec![Vector3::zeros(); spheres.len()],
+            d_bar_links: vec![Vector3::zeros(); spheres.len()],
         })
     }
 
@@ -294,10 +299,16 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         for (k, sphere) in self.hand.collision_spheres().iter().enumerate() {
             self.centers[k] = self.kin.link_in_world[sphere.link] * sphere.center_in_link;
         }
+        let mut e_bar_links = 0.0;
+        let link_barrier = c.w_bar_links > 0.0;
+        if link_barrier {
+            self.d_bar_links.iter_mut().for_each(|d| *d = Vector3::zeros());
+        }
         for (link, bound) in self.link_bounds.iter().enumerate() {
             let Some(bound) = bound else { continue };
             let center = self.kin.link_in_world[link] * bound.center_in_link;
-            let clear = self.field.distance_with_gradient(&center).0 >= bound.clear_distance;
+            let link_distance = self.field.distance_with_gradient(&center).0;
+            let clear = link_distance >= bound.clear_distance;
             for &k in &bound.spheres {
                 self.center_samples[k] = if clear {
                     DistanceSample { distance: f64::INFINITY, gradient: Vector3::zeros() }
@@ -305,6 +316,14 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
                     let (distance, gradient) = self.field.distance_with_gradient(&self.centers[k]);
                     DistanceSample { distance, gradient }
                 };
+            }
+            // The other parts' samples lie on the object's surface, so a centre at least d_thr
+            // from the object is at least d_thr from every sample: the link's barrier is 0 (up
+            // to the field's interpolation error, as for E_pen's cull).
+            if link_barrier && link_distance - bound.spread < self.barrier.threshold() {
+                for &k in &bound.spheres {
+                    e_bar_links += self.barrier.eval(&self.centers[k], &mut self.d_bar_links[k]);
+                }
             }
         }
         let e_pen = penetration_energy(&self.center_samples, &self.pen_radii, &mut self.d_centers);
@@ -339,6 +358,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
 
         let total = c.w_fc * e_fc
             + c.w_bar * e_bar
+            + c.w_bar_links * e_bar_links
             + c.w_dis * e_dis
             + c.w_reg
                 * (c.w_limit * e_limit + c.w_pen * e_pen + c.w_spen * e_spen + c.w_dir * e_dir);
@@ -346,6 +366,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             total,
             fc: e_fc,
             bar: e_bar,
+            bar_links: e_bar_links,
             dis: e_dis,
             pen: e_pen,
             spen: e_spen,
@@ -362,7 +383,10 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
                 self.link_moment[link] += link_normals[i].cross(&g_n);
             }
             for (k, sphere) in self.hand.collision_spheres().iter().enumerate() {
-                let g = w_pen * self.d_centers[k] + w_spen * self.d_spen[k];
+                let mut g = w_pen * self.d_centers[k] + w_spen * self.d_spen[k];
+                if link_barrier {
+                    g += c.w_bar_links * self.d_bar_links[k];
+                }
                 if g != Vector3::zeros() {
                     let center = self.centers[k];
                     self.add_point_gradient(sphere.link, &center, &g);
@@ -420,6 +444,8 @@ struct LinkBound {
     center_in_link: Point3<f64>,
     reach: f64,
     clear_distance: f64,
+    /// `max_k L·|c_k − C|`: no centre of the link is closer to the object than `d(C) − spread`.
+    spread: f64,
     spheres: Vec<usize>,
 }
 
@@ -437,15 +463,18 @@ fn link_bounds(hand: &HandModel, allowance: f64) -> Vec<Option<LinkBound>> {
             let center_in_link = Point3::from(centroid);
             let mut reach: f64 = 0.0;
             let mut clear: f64 = f64::NEG_INFINITY;
+            let mut spread: f64 = 0.0;
             for &k in &own {
                 let offset = (spheres[k].center_in_link - center_in_link).norm();
                 reach = reach.max(offset + spheres[k].radius);
                 clear = clear.max(FIELD_LIPSCHITZ * offset + spheres[k].radius);
+                spread = spread.max(FIELD_LIPSCHITZ * offset);
             }
             Some(LinkBound {
                 center_in_link,
                 reach,
                 clear_distance: clear - allowance,
+                spread,
                 spheres: own,
             })
         })

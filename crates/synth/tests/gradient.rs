@@ -99,6 +99,7 @@ fn total_gradient_matches_central_differences_on_a_ball() {
         .collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
     let mut checked = 0;
+    let mut links_barrier_active = false;
     for style in [Style::Wrap, Style::Pinch] {
         for weights in 0..3 {
             let mut config = EnergyConfig { barrier_threshold: 0.03, ..EnergyConfig::default() };
@@ -107,6 +108,7 @@ fn total_gradient_matches_central_differences_on_a_ball() {
                 config = EnergyConfig {
                     w_fc: 1.0,
                     w_bar: 1.0,
+                    w_bar_links: 1.0,
                     w_dis: 1.0,
                     w_reg: 1.0,
                     w_limit: 1.0,
@@ -116,8 +118,9 @@ fn total_gradient_matches_central_differences_on_a_ball() {
                     ..config
                 };
             } else if weights == 2 {
-                // Only the barrier and force closure.
-                config = EnergyConfig { w_dis: 0.0, w_reg: 0.0, w_bar: 1e4, ..config };
+                // Only the barriers (fingertips and every sphere) and force closure.
+                config =
+                    EnergyConfig { w_dis: 0.0, w_reg: 0.0, w_bar: 1e4, w_bar_links: 1e4, ..config };
             }
             let barrier = BarrierField::new(&others, config.barrier_threshold);
             let mut problem = GraspProblem::new(
@@ -131,6 +134,7 @@ fn total_gradient_matches_central_differences_on_a_ball() {
             .unwrap();
             for trial in 0..4 {
                 let state = random_state(&hand, style, &mut rng, &ball);
+                links_barrier_active |= problem.terms(&state, true, None).bar_links > 0.0;
                 checked += check_gradient(
                     &mut problem,
                     &state,
@@ -140,6 +144,7 @@ fn total_gradient_matches_central_differences_on_a_ball() {
         }
     }
     assert_eq!(checked, 2 * 3 * 4 * (6 + hand.num_joints()));
+    assert!(links_barrier_active, "some pose brings a link within the barrier threshold");
 }
 
 /// A wrap grasp's energy on `ball`, torques about its centre.
