@@ -96,6 +96,32 @@ fn main() {
             println!("{line} mm; joints {}", joints.join(" "));
         }
     }
+    if std::env::var_os("TUNE_PEN").is_some() {
+        // The deepest collision spheres of the first candidates: exact signed distance of the
+        // centre against the optimiser's grid, and the link.
+        for c in candidates.iter().take(3) {
+            let kin = hand.forward_kinematics(&c.pose);
+            let mut depths: Vec<(f64, f64, usize)> = hand
+                .collision_spheres()
+                .iter()
+                .map(|s| {
+                    let p = kin.point_in_world(s.link, &s.center_in_link);
+                    let exact = s.radius - object.signed_distance(&p);
+                    let grid = s.radius - object.sdf_grid().eval_with_gradient(&p).0;
+                    (exact, grid, s.link)
+                })
+                .collect();
+            depths.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let line: Vec<String> = depths
+                .iter()
+                .take(4)
+                .map(|(e, g, l)| {
+                    format!("{} exact {:.1} grid {:.1}", hand.links()[*l].name, e * 1e3, g * 1e3)
+                })
+                .collect();
+            println!("  #{} deepest spheres (mm): {}", c.index, line.join("; "));
+        }
+    }
     let mut line = String::from("  median terms:");
     for (i, (term, _)) in candidates[0].energy.named().iter().enumerate() {
         let m = median(candidates.iter().map(|c| c.energy.named()[i].1).collect());

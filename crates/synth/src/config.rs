@@ -164,6 +164,20 @@ pub struct InitConfig {
     pub joint_jitter: f64,
     /// Number of uniform rotations about the principal direction for lid-like parts (the paper's 24).
     pub lid_rotations: u32,
+    /// Furthest the palm backs out along the grasp point's normal, metres, so that the initial
+    /// pose starts clear of the object: in steps of `backoff_step` until no collision sphere
+    /// reaches deeper than `energy.pen_allowance` (the depth `E_pen` starts to count). An
+    /// addition to the paper's construction: next to a big host part (a mug's handle) the
+    /// canonical hand at a 1.5–3 cm retreat starts 12–17 mm inside the body, where `E_pen`'s
+    /// gradient can push it through a thin wall instead of out. 10 cm by default; measured on 96
+    /// default candidates each, validated (`cargo run --release -p dexgrasp-synth --example tune
+    /// -- OBJECT PART STYLE 96 '{"init":{"backoff_max":0}}'`), off → on: hammer handle wrap 11 →
+    /// 18 valid (quick quality 8 → 16), bottle body wrap 5 → 8 (20 → 33), hammer handle pinch
+    /// 2 → 1 (7 → 12), bottle body pinch 1 → 0 (17 → 11), pan handle wrap 0 → 0 (9 → 11).
+    /// 0 turns it off.
+    pub backoff_max: f64,
+    /// Step of the back-off, metres.
+    pub backoff_step: f64,
 }
 
 impl Default for InitConfig {
@@ -177,6 +191,8 @@ impl Default for InitConfig {
             rotation_jitter: 0.1,
             joint_jitter: 0.1,
             lid_rotations: 24,
+            backoff_max: 0.1,
+            backoff_step: 0.002,
         }
     }
 }
@@ -195,6 +211,9 @@ pub struct SynthConfig {
 
 /// Default number of initial poses per part per style (the paper's 5000).
 pub const DEFAULT_INITS: u64 = 5000;
+
+/// Most back-off steps of one initial pose (`init.backoff_max / init.backoff_step`).
+pub const MAX_BACKOFF_STEPS: f64 = 1000.0;
 
 impl SynthConfig {
     /// A stable hash of the configuration: SHA-256 of its canonical JSON (fields in declaration
@@ -234,6 +253,7 @@ impl SynthConfig {
             ("init.sideways_jitter", i.sideways_jitter),
             ("init.rotation_jitter", i.rotation_jitter),
             ("init.joint_jitter", i.joint_jitter),
+            ("init.backoff_max", i.backoff_max),
         ];
         for (name, value) in nonneg {
             if !(value.is_finite() && value >= 0.0) {
@@ -271,6 +291,15 @@ impl SynthConfig {
             return Err(SynthError::InvalidConfig(
                 "energy.fc_resolve_every, optim.early_stop_window and init.lid_rotations must be ≥ 1".into(),
             ));
+        }
+        if !(i.backoff_step.is_finite() && i.backoff_step > 0.0)
+            || i.backoff_max / i.backoff_step > MAX_BACKOFF_STEPS
+        {
+            return Err(SynthError::InvalidConfig(format!(
+                "init.backoff_step = {} must be > 0 and at most {MAX_BACKOFF_STEPS} steps of it \
+                 fit in init.backoff_max = {}",
+                i.backoff_step, i.backoff_max
+            )));
         }
         if !(i.retreat_max.is_finite() && i.retreat_max >= i.retreat_min) {
             return Err(SynthError::InvalidConfig(format!(
@@ -318,5 +347,15 @@ mod tests {
         let mut bad = SynthConfig::default();
         bad.energy.fc_resolve_every = 0;
         assert!(bad.validate().is_err());
+        // A back-off of zero-length steps, or of more steps than the cap, would never end.
+        for (max, step) in [(0.1, 0.0), (0.1, f64::NAN), (1e9, 1e-9), (f64::INFINITY, 0.002)] {
+            let mut bad = SynthConfig::default();
+            bad.init.backoff_max = max;
+            bad.init.backoff_step = step;
+            assert!(bad.validate().is_err(), "backoff {max} in steps of {step}");
+        }
+        let mut off = SynthConfig::default();
+        off.init.backoff_max = 0.0;
+        assert!(off.validate().is_ok());
     }
 }

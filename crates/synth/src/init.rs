@@ -21,6 +21,8 @@
 //! surface); the palm is shifted by `U(±sideways_jitter)` along both tangent directions and
 //! rotated by `U(±rotation_jitter)` about each axis (about the palm point); the joints start at
 //! the style's canonical configuration plus `U(±joint_jitter)` each, clamped to the limits.
+//! With `backoff_max > 0` the palm then backs out along the grasp point's normal until the
+//! hand starts clear of the object ([`back_off`], an addition to the paper).
 
 use dexgrasp_hand::{Finger, HandModel, HandPose, Kinematics, Style};
 use dexgrasp_mesh::{Part, PartCategory};
@@ -209,4 +211,84 @@ pub fn initial_pose(
         .collect();
     hand.clamp_to_limits(&mut joints);
     HandPose::new(Isometry3::from_parts(Translation3::from(translation), rotation), joints)
+}
+
+/// Translates `pose`'s palm along `direction` (unit, object frame) in steps of `step` until no
+/// collision sphere reaches deeper than `allowance` into the object (`distance` is its signed
+/// distance, metres) or the palm has moved `max` metres. Returns how far it moved.
+pub fn back_off(
+    hand: &HandModel,
+    pose: &mut HandPose,
+    direction: &Vector3<f64>,
+    distance: impl Fn(&Point3<f64>) -> f64,
+    allowance: f64,
+    step: f64,
+    max: f64,
+) -> f64 {
+    let mut kin = Kinematics::with_sizes(hand.links().len(), hand.num_joints());
+    let mut moved = 0.0;
+    // The tolerance keeps a cap that is a whole number of steps from losing its last one.
+    let steps = if step > 0.0 { (max / step + 1e-9).floor() as usize } else { 0 };
+    for taken in 0..=steps {
+        hand.forward_kinematics_into(pose, &mut kin);
+        let clear = hand.collision_spheres().iter().all(|s| {
+            let center = kin.point_in_world(s.link, &s.center_in_link);
+            s.radius - distance(&center) <= allowance
+        });
+        if clear || taken == steps {
+            break;
+        }
+        pose.palm_in_object.translation.vector += direction * step;
+        moved += step;
+    }
+    moved
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The back-off moves the palm along the given direction, in whole steps, until the
+    /// deepest sphere is within the allowance, and no further; it stops at `max` when the
+    /// object cannot be cleared that way, and does nothing to a pose that is clear already.
+    #[test]
+    fn back_off_clears_the_hand_in_whole_steps_and_no_further() {
+        let hand = HandModel::builtin("shadow_right").expect("built-in hand");
+        let joints = hand.canonical_joints(Style::Wrap).to_vec();
+        let start = HandPose::new(Isometry3::identity(), joints);
+        // A ball of 3 cm around the palm origin: the palm starts deep inside.
+        let ball = |p: &Point3<f64>| p.coords.norm() - 0.03;
+        let deepest = |pose: &HandPose| {
+            let kin = hand.forward_kinematics(pose);
+            hand.collision_spheres()
+                .iter()
+                .map(|s| s.radius - ball(&kin.point_in_world(s.link, &s.center_in_link)))
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        assert!(deepest(&start) > 0.01, "the test pose starts inside the ball");
+        let direction = Vector3::new(0.0, 0.0, -1.0);
+        let (allowance, step) = (0.002, 0.002);
+
+        let mut pose = start.clone();
+        let moved = back_off(&hand, &mut pose, &direction, ball, allowance, step, 1.0);
+        assert!(moved > 0.0 && moved < 1.0, "moved {moved}");
+        assert!(((moved / step) - (moved / step).round()).abs() < 1e-9, "whole steps");
+        let shift =
+            pose.palm_in_object.translation.vector - start.palm_in_object.translation.vector;
+        assert!((shift - direction * moved).norm() < 1e-12, "along the direction only");
+        assert!(deepest(&pose) <= allowance, "clear after the back-off");
+        let mut one_less = pose.clone();
+        one_less.palm_in_object.translation.vector -= direction * step;
+        assert!(deepest(&one_less) > allowance, "one step less is not clear");
+
+        // Capped: 1 cm is not enough to clear the ball.
+        let mut capped = start.clone();
+        let moved = back_off(&hand, &mut capped, &direction, ball, allowance, step, 0.01);
+        assert!((moved - 0.01).abs() < 1e-9, "stopped at the cap, moved {moved}");
+
+        // Already clear: untouched.
+        let mut clear = pose.clone();
+        assert_eq!(back_off(&hand, &mut clear, &direction, ball, allowance, step, 1.0), 0.0);
+        assert_eq!(clear.palm_in_object, pose.palm_in_object);
+    }
 }

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::SynthConfig;
 use crate::energy::barrier::BarrierField;
-use crate::init::{grasp_point_candidates, initial_pose, PalmFrame};
+use crate::init::{back_off, grasp_point_candidates, initial_pose, PalmFrame};
 use crate::optim::{minimise, PoseState};
 use crate::problem::{EnergyTerms, GraspProblem};
 use crate::rng::pose_rng;
@@ -75,16 +75,32 @@ impl<'a> SynthSetup<'a> {
     pub fn initial_pose(&self, seed: u64, index: u64) -> HandPose {
         let mut rng = pose_rng(seed, index);
         let pick = rand::Rng::gen_range(&mut rng, 0..self.grasp_points.len());
-        initial_pose(
+        let (point, normal) = self.grasp_points[pick];
+        let mut pose = initial_pose(
             self.hand,
             self.style,
             &self.frame,
             &self.object.parts[self.part],
-            self.grasp_points[pick],
+            (point, normal),
             index,
             &mut rng,
             &self.config.init,
-        )
+        );
+        let init = &self.config.init;
+        if init.backoff_max > 0.0 {
+            let direction = normal.try_normalize(1e-9).unwrap_or_else(Vector3::z);
+            let grid = self.object.sdf_grid();
+            back_off(
+                self.hand,
+                &mut pose,
+                &direction,
+                |p| grid.eval_with_gradient(p).0,
+                self.config.energy.pen_allowance,
+                init.backoff_step,
+                init.backoff_max,
+            );
+        }
+        pose
     }
 
     /// A fresh energy evaluator for this part and style.
