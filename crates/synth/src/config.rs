@@ -4,6 +4,7 @@
 //! Units: metres for lengths, radians for angles; energies are dimensionless sums whose terms
 //! carry the units stated on each weight.
 
+use dexgrasp_hand::Style;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -38,8 +39,16 @@ pub struct EnergyConfig {
     pub w_spen: f64,
     /// Weight of the contact-direction term (dimensionless).
     pub w_dir: f64,
-    /// Weight of the palm term inside `E_dis`. 10 rather than 1: see `palm_distance`.
+    /// Weight of the palm term inside `E_dis` for wrap grasps. 10 rather than 1: see
+    /// `palm_distance`.
     pub w_palm: f64,
+    /// Weight of the palm term for pinch grasps (the paper's 1). A pinch holds the part between
+    /// the thumb and two fingertips in front of the palm; pressing the palm onto the part as well
+    /// keeps those fingertips off it. Measured on 96 default hammer-handle pinches, validated
+    /// (`cargo run --release -p dexgrasp-synth --example tune -- hammer handle pinch 96
+    /// '{"energy":{"w_palm_pinch":10}}'`): 10 → 1 took the valid grasps from 1 to 8; on the
+    /// bottle body and the pan and mug handles neither keeps any.
+    pub w_palm_pinch: f64,
     /// Target palm distance from the object `d₀` in `E_dis`, metres. The paper's 1 cm is not
     /// used: the force-closure QP counts the palm points as contacts however far they are, and
     /// in the validator's simulation a palm 1 cm off lets the squeeze push the object into it
@@ -77,6 +86,18 @@ pub struct EnergyConfig {
     pub fc_resolve_every: u32,
 }
 
+impl EnergyConfig {
+    /// The weights a grasp of `style` is optimised with: pinches take `w_palm_pinch` as their
+    /// palm weight.
+    pub fn for_style(&self, style: Style) -> EnergyConfig {
+        let mut config = self.clone();
+        if style == Style::Pinch {
+            config.w_palm = self.w_palm_pinch;
+        }
+        config
+    }
+}
+
 impl Default for EnergyConfig {
     fn default() -> Self {
         Self {
@@ -90,6 +111,7 @@ impl Default for EnergyConfig {
             w_spen: 100.0,
             w_dir: 0.2,
             w_palm: 10.0,
+            w_palm_pinch: 1.0,
             palm_distance: 0.002,
             barrier_threshold: 0.02,
             w_bar_links: 0.0,
@@ -242,6 +264,7 @@ impl SynthConfig {
             ("energy.w_spen", e.w_spen),
             ("energy.w_dir", e.w_dir),
             ("energy.w_palm", e.w_palm),
+            ("energy.w_palm_pinch", e.w_palm_pinch),
             ("energy.palm_distance", e.palm_distance),
             ("energy.tau_fc", e.tau_fc),
             ("energy.tau_f", e.tau_f),
@@ -333,6 +356,15 @@ mod tests {
         assert_eq!(partial.optim.iterations, 7);
         assert_eq!(partial.energy, EnergyConfig::default());
         assert!(serde_json::from_str::<SynthConfig>(r#"{"optim":{"iters":7}}"#).is_err());
+    }
+
+    #[test]
+    fn pinches_take_their_own_palm_weight_and_nothing_else_changes() {
+        let config = EnergyConfig { w_palm: 7.0, w_palm_pinch: 0.5, ..EnergyConfig::default() };
+        assert_eq!(config.for_style(Style::Wrap), config);
+        let pinch = config.for_style(Style::Pinch);
+        assert_eq!(pinch.w_palm, 0.5);
+        assert_eq!(EnergyConfig { w_palm: 7.0, ..pinch }, config);
     }
 
     #[test]

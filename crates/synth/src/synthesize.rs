@@ -111,7 +111,7 @@ impl<'a> SynthSetup<'a> {
             self.object.sdf_grid(),
             &self.barrier,
             self.object.parts[self.part].obb.center,
-            &self.config.energy,
+            &self.config.energy.for_style(self.style),
         )
     }
 
