@@ -471,11 +471,17 @@ fn compute_self_pairs(model: &mut HandModel) {
             }
         }
     }
+    // Only the sphere pairs that overlap at rest are left out, not every pair of their links:
+    // excluding whole link pairs (neighbouring knuckles and proximal phalanges) hid overlaps of
+    // their other spheres from `E_spen` that the validator's exact shapes then reported (mean
+    // self-penetration of validated wraps 1.1 mm on the hammer handle, 0.7 mm on the bottle
+    // body; 0.6 and 0.2 mm with this exclusion, at the same yield).
     let mut pairs = Vec::new();
     for i in 0..model.spheres.len() {
         for j in i + 1..model.spheres.len() {
             let (a, b) = (model.spheres[i].link, model.spheres[j].link);
-            if !model.adjacent(a, b) && !touching.contains(&(a.min(b), a.max(b))) {
+            let reach = model.spheres[i].radius + model.spheres[j].radius;
+            if !model.adjacent(a, b) && (centers[i] - centers[j]).norm() >= reach {
                 pairs.push((i, j));
             }
         }

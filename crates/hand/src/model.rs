@@ -146,16 +146,18 @@ impl HandModel {
 
     /// Pairs of indices into [`HandModel::collision_spheres`] to test for self-collision:
     /// spheres on different links that are not [`HandModel::adjacent`] and that do not already
-    /// overlap in the reference pose (see [`HandModel::touching_at_rest`]). Each pair `(i, j)`
-    /// has `i < j`.
+    /// overlap each other in the reference pose (every joint at 0, clamped to its limits). Only
+    /// the overlapping sphere pairs themselves are left out, not the other spheres of their
+    /// links (see [`HandModel::touching_at_rest`]). Each pair `(i, j)` has `i < j`.
     pub fn self_collision_pairs(&self) -> &[(usize, usize)] {
         &self.self_pairs
     }
 
     /// Link pairs (not adjacent) whose sphere covers already overlap with every joint at 0
-    /// (clamped to its limits), e.g. neighbouring knuckles. They would report a collision in
-    /// every pose, so they are left out of [`HandModel::self_collision_pairs`], like MoveIt's
-    /// "default" collision exclusions.
+    /// (clamped to its limits), e.g. neighbouring knuckles. The overlapping sphere pairs would
+    /// report a collision in every pose, so they are left out of
+    /// [`HandModel::self_collision_pairs`] (like MoveIt's "default" collision exclusions, but
+    /// per sphere pair: the links' other spheres are still tested).
     pub fn touching_at_rest(&self) -> &[(usize, usize)] {
         &self.touching_at_rest
     }

@@ -275,6 +275,27 @@ fn self_collision_pairs_skip_adjacent_links_and_catch_crossed_fingers() {
     let th_prox = hand.link_index("rh_thproximal").expect("thproximal");
     let th_mid = hand.link_index("rh_thmiddle").expect("thmiddle");
     assert!(hand.adjacent(th_prox, th_mid), "Menagerie's exclusion");
+    // At rest no tested pair overlaps, yet links that touch at rest keep their other sphere
+    // pairs under test (the exclusion is per sphere pair, not per link pair).
+    let mut rest = vec![0.0; 22];
+    hand.clamp_to_limits(&mut rest);
+    let rest_kin = hand.forward_kinematics(&HandPose::new(Isometry3::identity(), rest));
+    assert_eq!(self_collisions(&hand, &rest_kin), Vec::<(String, String)>::new());
+    let still_tested: Vec<_> = hand
+        .touching_at_rest()
+        .iter()
+        .filter(|&&(la, lb)| {
+            hand.self_collision_pairs().iter().any(|&(i, j)| {
+                let (a, b) = (spheres[i].link, spheres[j].link);
+                (a.min(b), a.max(b)) == (la, lb)
+            })
+        })
+        .collect();
+    assert!(
+        !still_tested.is_empty(),
+        "some of the {} link pairs touching at rest keep sphere pairs under test",
+        hand.touching_at_rest().len()
+    );
     // Index abducted toward the middle finger and the middle finger toward the index: the
     // fingers cross (index tip moves -x for +FFJ4, middle tip +x for -MFJ4).
     let mut q = vec![0.0; 22];
