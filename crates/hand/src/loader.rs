@@ -475,7 +475,8 @@ fn compute_self_pairs(model: &mut HandModel) {
     // excluding whole link pairs (neighbouring knuckles and proximal phalanges) hid overlaps of
     // their other spheres from `E_spen` that the validator's exact shapes then reported (mean
     // self-penetration of validated wraps 1.1 mm on the hammer handle, 0.7 mm on the bottle
-    // body; 0.6 and 0.2 mm with this exclusion, at the same yield).
+    // body; 0.6 and 0.2 mm with this exclusion, at about the same yield: 18 → 16 and 8 → 8 of
+    // 96 valid).
     let mut pairs = Vec::new();
     for i in 0..model.spheres.len() {
         for j in i + 1..model.spheres.len() {
