@@ -458,7 +458,14 @@ fn compute_self_pairs(model: &mut HandModel) {
     let kin = model.forward_kinematics(&HandPose::new(Isometry3::identity(), rest));
     let centers: Vec<Point3<f64>> =
         model.spheres.iter().map(|s| kin.point_in_world(s.link, &s.center_in_link)).collect();
+    // Only the sphere pairs that overlap at rest are left out, not every pair of their links:
+    // excluding whole link pairs (neighbouring knuckles and proximal phalanges) hid overlaps of
+    // their other spheres from `E_spen` that the validator's exact shapes then reported (mean
+    // self-penetration of validated wraps 1.1 mm on the hammer handle, 0.7 mm on the bottle
+    // body; 0.6 and 0.2 mm with this exclusion, at about the same yield: 18 → 16 and 8 → 8 of
+    // 96 valid).
     let mut touching = BTreeSet::new();
+    let mut pairs = Vec::new();
     for i in 0..model.spheres.len() {
         for j in i + 1..model.spheres.len() {
             let (a, b) = (model.spheres[i].link, model.spheres[j].link);
@@ -468,21 +475,7 @@ fn compute_self_pairs(model: &mut HandModel) {
             let reach = model.spheres[i].radius + model.spheres[j].radius;
             if (centers[i] - centers[j]).norm() < reach {
                 touching.insert((a.min(b), a.max(b)));
-            }
-        }
-    }
-    // Only the sphere pairs that overlap at rest are left out, not every pair of their links:
-    // excluding whole link pairs (neighbouring knuckles and proximal phalanges) hid overlaps of
-    // their other spheres from `E_spen` that the validator's exact shapes then reported (mean
-    // self-penetration of validated wraps 1.1 mm on the hammer handle, 0.7 mm on the bottle
-    // body; 0.6 and 0.2 mm with this exclusion, at about the same yield: 18 → 16 and 8 → 8 of
-    // 96 valid).
-    let mut pairs = Vec::new();
-    for i in 0..model.spheres.len() {
-        for j in i + 1..model.spheres.len() {
-            let (a, b) = (model.spheres[i].link, model.spheres[j].link);
-            let reach = model.spheres[i].radius + model.spheres[j].radius;
-            if !model.adjacent(a, b) && (centers[i] - centers[j]).norm() >= reach {
+            } else {
                 pairs.push((i, j));
             }
         }

@@ -72,6 +72,34 @@ async fn drain(store: Arc<PgStore>) -> u64 {
     total
 }
 
+/// Completes `concurrent` fresh jobs at once, each with `GRASPS` new grasps; returns how long
+/// the completions took (setup excluded).
+async fn ingest(store: &Arc<PgStore>, next_seed: &AtomicU64, concurrent: usize) -> Duration {
+    store.create_batch(noop_batch(concurrent)).await.expect("create");
+    let jobs = fixtures::claim(store.as_ref(), "bench", concurrent as u32).await;
+    assert_eq!(jobs.len(), concurrent);
+    let completions: Vec<_> = jobs
+        .into_iter()
+        .map(|job| {
+            let seed = next_seed.fetch_add(1, Ordering::Relaxed);
+            let grasps = (0..GRASPS).map(|i| fixtures::grasp("handle", "wrap", seed, i)).collect();
+            (job.lease, Completion { grasps, ..Completion::default() })
+        })
+        .collect();
+    let start = Instant::now();
+    let tasks: Vec<_> = completions
+        .into_iter()
+        .map(|(lease, completion)| {
+            let store = store.clone();
+            tokio::spawn(async move { store.complete(lease, completion).await })
+        })
+        .collect();
+    for task in tasks {
+        task.await.expect("task").expect("complete");
+    }
+    start.elapsed()
+}
+
 fn benches(c: &mut Criterion) {
     let (runtime, db, store) = bench_store(CLAIMERS as u32 + 4);
 
@@ -94,65 +122,23 @@ fn benches(c: &mut Criterion) {
         })
     });
 
-    group.throughput(Throughput::Elements(GRASPS));
     let next_seed = AtomicU64::new(0);
-    group.bench_function("grasp_ingest", |b| {
-        b.iter_custom(|iters| {
-            runtime.block_on(async {
-                let mut elapsed = Duration::ZERO;
-                for _ in 0..iters {
-                    store.create_batch(noop_batch(1)).await.expect("create");
-                    let job = fixtures::claim(store.as_ref(), "bench", 1).await.remove(0);
-                    let seed = next_seed.fetch_add(1, Ordering::Relaxed);
-                    let grasps =
-                        (0..GRASPS).map(|i| fixtures::grasp("handle", "wrap", seed, i)).collect();
-                    let completion = Completion { grasps, ..Completion::default() };
-                    let start = Instant::now();
-                    store.complete(job.lease, completion).await.expect("complete");
-                    elapsed += start.elapsed();
-                }
-                elapsed
-            })
-        })
-    });
     // Completions arrive from many workers at once; two at a time (this machine's cores) shows
     // how far concurrent completions add up.
-    group.throughput(Throughput::Elements(2 * GRASPS));
-    group.bench_function("grasp_ingest_2_concurrent", |b| {
-        b.iter_custom(|iters| {
-            runtime.block_on(async {
-                let mut elapsed = Duration::ZERO;
-                for _ in 0..iters {
-                    store.create_batch(noop_batch(2)).await.expect("create");
-                    let jobs = fixtures::claim(store.as_ref(), "bench", 2).await;
-                    assert_eq!(jobs.len(), 2);
-                    let completions: Vec<_> = jobs
-                        .into_iter()
-                        .map(|job| {
-                            let seed = next_seed.fetch_add(1, Ordering::Relaxed);
-                            let grasps = (0..GRASPS)
-                                .map(|i| fixtures::grasp("handle", "wrap", seed, i))
-                                .collect();
-                            (job.lease, Completion { grasps, ..Completion::default() })
-                        })
-                        .collect();
-                    let start = Instant::now();
-                    let tasks: Vec<_> = completions
-                        .into_iter()
-                        .map(|(lease, completion)| {
-                            let store = store.clone();
-                            tokio::spawn(async move { store.complete(lease, completion).await })
-                        })
-                        .collect();
-                    for task in tasks {
-                        task.await.expect("task").expect("complete");
+    for (name, concurrent) in [("grasp_ingest", 1), ("grasp_ingest_2_concurrent", 2)] {
+        group.throughput(Throughput::Elements(concurrent as u64 * GRASPS));
+        group.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                runtime.block_on(async {
+                    let mut elapsed = Duration::ZERO;
+                    for _ in 0..iters {
+                        elapsed += ingest(&store, &next_seed, concurrent).await;
                     }
-                    elapsed += start.elapsed();
-                }
-                elapsed
+                    elapsed
+                })
             })
-        })
-    });
+        });
+    }
     group.finish();
     drop(store);
     runtime.block_on(db.drop_database()).expect("drop");

@@ -46,7 +46,11 @@ struct Row<'a> {
     record: String,
 }
 
-fn rows_of(grasps: &[GraspRecord]) -> Result<Vec<Row<'_>>, StoreError> {
+/// The column values of `grasps`; a record without an object category takes `default_category`.
+fn rows_of<'a>(
+    grasps: &'a [GraspRecord],
+    default_category: &'a str,
+) -> Result<Vec<Row<'a>>, StoreError> {
     let to_i64 = |v: u64, what: &str| {
         i64::try_from(v).map_err(|_| {
             StoreError::InvalidInput(format!(
@@ -59,7 +63,7 @@ fn rows_of(grasps: &[GraspRecord]) -> Result<Vec<Row<'_>>, StoreError> {
         .map(|g| {
             let v = g.validation.as_ref();
             Ok(Row {
-                category: g.object.as_str(),
+                category: if g.object.is_empty() { default_category } else { &g.object },
                 part: g.part.as_str(),
                 style: g.style.as_str(),
                 q1: v.map(|v| v.q1),
@@ -89,15 +93,19 @@ pub(super) async fn insert_grasps(
     if grasps.is_empty() {
         return Ok(0);
     }
-    let rows = rows_of(grasps)?;
     let category: Option<String> = sqlx::query_scalar("SELECT category FROM objects WHERE id = $1")
         .bind(object_id)
         .fetch_optional(&mut *conn)
         .await?;
-    let Some(category) = category else { return Ok(0) };
+    let Some(category) = category else {
+        // Still refuse records that do not fit the columns.
+        rows_of(grasps, "")?;
+        return Ok(0);
+    };
+    let rows = rows_of(grasps, &category)?;
 
     sqlx::query("SAVEPOINT grasp_copy").execute(&mut *conn).await?;
-    let data = copy_data(object_id, batch_id, job_id, &category, &rows)?;
+    let data = copy_data(object_id, batch_id, job_id, &rows)?;
     match copy_in(conn, &data).await {
         Ok(n) => {
             sqlx::query("RELEASE SAVEPOINT grasp_copy").execute(&mut *conn).await?;
@@ -106,7 +114,7 @@ pub(super) async fn insert_grasps(
         Err(sqlx::Error::Database(e)) if e.code().as_deref() == Some(UNIQUE_VIOLATION) => {
             sqlx::query("ROLLBACK TO SAVEPOINT grasp_copy").execute(&mut *conn).await?;
             sqlx::query("RELEASE SAVEPOINT grasp_copy").execute(&mut *conn).await?;
-            insert_skipping_existing(conn, object_id, batch_id, job_id, &category, &rows).await
+            insert_skipping_existing(conn, object_id, batch_id, job_id, &rows).await
         }
         Err(e) => Err(e.into()),
     }
@@ -124,7 +132,6 @@ fn copy_data(
     object_id: Uuid,
     batch_id: Uuid,
     job_id: JobId,
-    default_category: &str,
     rows: &[Row<'_>],
 ) -> Result<Vec<u8>, StoreError> {
     let estimate: usize = rows.iter().map(|r| r.record.len() + r.caption.len() + 256).sum();
@@ -137,8 +144,7 @@ fn copy_data(
         out.field(object_id.as_bytes())?;
         out.field(batch_id.as_bytes())?;
         out.field(&job_id.to_be_bytes())?;
-        let category = if row.category.is_empty() { default_category } else { row.category };
-        out.field(category.as_bytes())?;
+        out.field(row.category.as_bytes())?;
         out.field(row.part.as_bytes())?;
         out.field(row.style.as_bytes())?;
         for value in [row.q1, row.pen_mm, row.spen_mm] {
@@ -206,14 +212,10 @@ async fn insert_skipping_existing(
     object_id: Uuid,
     batch_id: Uuid,
     job_id: JobId,
-    default_category: &str,
     rows: &[Row<'_>],
 ) -> Result<u64, StoreError> {
     let separator = FINGER_SEPARATOR.to_string();
-    let category: Vec<&str> = rows
-        .iter()
-        .map(|r| if r.category.is_empty() { default_category } else { r.category })
-        .collect();
+    let category: Vec<&str> = rows.iter().map(|r| r.category).collect();
     let part: Vec<&str> = rows.iter().map(|r| r.part).collect();
     let style: Vec<&str> = rows.iter().map(|r| r.style).collect();
     let q1: Vec<Option<f64>> = rows.iter().map(|r| r.q1).collect();
