@@ -70,8 +70,80 @@ async fn grasp_columns_mirror_the_record() {
         .await
         .expect("count");
     assert_eq!(total, 6);
+    json_pages_equal_the_rows(&db, 6).await;
     drop(store);
     db.drop_database().await.expect("drop");
+}
+
+/// Pages written as text straight from the result rows (`read::grasp_page_json`, both layouts)
+/// equal the rows' own API JSON, page after page, on a read pool (generic plans), unfiltered
+/// and under the quality filters the page indexes answer.
+async fn json_pages_equal_the_rows(db: &TestDatabase, stored: usize) {
+    use dexgrasp_store::read::{self, GraspFilter, JsonLayout};
+    let reads = dexgrasp_store::connect_reads(db.url(), 2).await.expect("read pool");
+    let quality = GraspFilter {
+        style: Some("wrap".into()),
+        part: Some("body".into()),
+        min_q1: Some(-1.0),
+        max_pen_mm: Some(1e9),
+        ..GraspFilter::default()
+    };
+    let with_quality: i64 = sqlx::query_scalar(
+        "SELECT count(*) FROM grasps WHERE style = 'wrap' AND part = 'body' AND q1 IS NOT NULL \
+         AND pen_mm IS NOT NULL",
+    )
+    .fetch_one(db.pool())
+    .await
+    .expect("count");
+    assert!(with_quality > 0, "the fixtures hold body wraps with metrics");
+    for (filter, expected_total) in
+        [(GraspFilter::default(), stored), (quality, with_quality as usize)]
+    {
+        let (mut after, mut seen) = (None, 0);
+        loop {
+            let rows = read::grasp_page(&reads, &filter, after, 2).await.expect("page");
+            let expected: Vec<String> = rows.iter().map(|r| r.api_json()).collect();
+            for json in &expected {
+                let value: serde_json::Value = serde_json::from_str(json).expect("valid JSON");
+                assert!(value["id"].is_i64() && value["batch_id"].is_string(), "{json}");
+            }
+            let mut array = String::from("[");
+            let page = read::grasp_page_json(
+                &reads,
+                &filter,
+                after,
+                2,
+                true,
+                JsonLayout::Array,
+                &mut array,
+            )
+            .await
+            .expect("JSON page");
+            assert_eq!(array, format!("[{}", expected.join(",")));
+            let mut lines = String::new();
+            let same = read::grasp_page_json(
+                &reads,
+                &filter,
+                after,
+                2,
+                false,
+                JsonLayout::Lines,
+                &mut lines,
+            )
+            .await
+            .expect("JSON lines");
+            assert_eq!(lines, expected.iter().map(|e| format!("{e}\n")).collect::<String>());
+            assert_eq!((page.count, page.last_id), (rows.len(), rows.last().map(|r| r.id)));
+            assert_eq!(same, page);
+            seen += rows.len();
+            if rows.len() < 2 {
+                break;
+            }
+            after = page.last_id;
+        }
+        assert_eq!(seen, expected_total, "{filter:?}");
+    }
+    reads.close().await;
 }
 
 /// The rows `init_index` `first..first + 3` hold the columns of `shard` (named, unnamed, bare).

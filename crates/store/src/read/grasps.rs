@@ -1,8 +1,10 @@
 //! Grasps by filter, in id order, one keyset page at a time; one grasp by id.
 //!
 //! The record is read as the text it was stored as (byte for byte) and handed on unparsed: pages and exports
-//! are assembled without a JSON round trip (see [`GraspRow::api_json`]).
+//! are assembled without a JSON round trip (see [`GraspRow::api_json`]), and [`grasp_page_json`]
+//! writes them straight from the result rows into the response text.
 
+use futures::TryStreamExt;
 use sqlx::{PgPool, Postgres, QueryBuilder, Row};
 use uuid::Uuid;
 
@@ -50,14 +52,46 @@ impl GraspRow {
     /// API's grasps carry the JSON Lines field names of `GraspRecord` plus their keys. Built by
     /// splicing text: the record is not parsed.
     pub fn api_json(&self) -> String {
-        let body = self.record_json.trim_start();
-        let rest = body.strip_prefix('{').unwrap_or(body).trim_start();
-        let separator = if rest.starts_with('}') { "" } else { "," };
-        format!(
-            "{{\"id\":{},\"object_id\":\"{}\",\"batch_id\":\"{}\"{separator}{rest}",
-            self.id, self.object_id, self.batch_id
-        )
+        let mut out = String::with_capacity(self.record_json.len() + 100);
+        write_api_json(&mut out, self.id, self.object_id, self.batch_id, &self.record_json);
+        out
     }
+}
+
+/// Appends the API object of one grasp (see [`GraspRow::api_json`]) to `out`.
+fn write_api_json(out: &mut String, id: i64, object_id: Uuid, batch_id: Uuid, record: &str) {
+    let body = record.trim_start();
+    let rest = body.strip_prefix('{').unwrap_or(body).trim_start();
+    let mut uuid = Uuid::encode_buffer();
+    out.push_str("{\"id\":");
+    out.push_str(itoa::Buffer::new().format(id));
+    out.push_str(",\"object_id\":\"");
+    out.push_str(object_id.hyphenated().encode_lower(&mut uuid));
+    out.push_str("\",\"batch_id\":\"");
+    out.push_str(batch_id.hyphenated().encode_lower(&mut uuid));
+    out.push('"');
+    if !rest.starts_with('}') {
+        out.push(',');
+    }
+    out.push_str(rest);
+}
+
+/// How [`grasp_page_json`] lays out the grasps it writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JsonLayout {
+    /// Separated by commas, as the elements of a JSON array.
+    Array,
+    /// Each followed by a newline (JSON Lines).
+    Lines,
+}
+
+/// What [`grasp_page_json`] wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct JsonPage {
+    /// Grasps written.
+    pub count: usize,
+    /// Id of the last one (the next page's `after`).
+    pub last_id: Option<i64>,
 }
 
 fn push_filter(query: &mut QueryBuilder<'_, Postgres>, filter: &GraspFilter) {
@@ -126,6 +160,12 @@ async fn grasp_page_unbounded(
     after: Option<i64>,
     limit: i64,
 ) -> Result<Vec<GraspRow>, StoreError> {
+    let rows = page_query(filter, after, limit).build().fetch_all(pool).await?;
+    rows.iter().map(row_of).collect()
+}
+
+/// `SELECT id, object_id, batch_id, record` (in that order) of the page.
+fn page_query(filter: &GraspFilter, after: Option<i64>, limit: i64) -> QueryBuilder<'_, Postgres> {
     let mut query = QueryBuilder::<Postgres>::new(
         "SELECT id, object_id, batch_id, record FROM grasps WHERE true",
     );
@@ -134,8 +174,38 @@ async fn grasp_page_unbounded(
         query.push(" AND id > ").push_bind(after);
     }
     query.push(" ORDER BY id LIMIT ").push_bind(limit);
-    let rows = query.build().fetch_all(pool).await?;
-    rows.iter().map(row_of).collect()
+    query
+}
+
+/// [`grasp_page`] (or, with `cap` false, [`grasp_chunk`]) written straight into `out` as API
+/// JSON objects ([`GraspRow::api_json`]) in `layout`, row by row as they arrive: no per-row
+/// `GraspRow` is built. On an error `out` may hold part of the page.
+pub async fn grasp_page_json(
+    pool: &PgPool,
+    filter: &GraspFilter,
+    after: Option<i64>,
+    limit: u32,
+    cap: bool,
+    layout: JsonLayout,
+    out: &mut String,
+) -> Result<JsonPage, StoreError> {
+    let limit = if cap { capped(limit) } else { i64::from(limit.max(1)) };
+    let mut query = page_query(filter, after, limit);
+    let mut rows = query.build().fetch(pool);
+    let mut page = JsonPage { count: 0, last_id: None };
+    while let Some(row) = rows.try_next().await? {
+        let id: i64 = row.try_get(0)?;
+        if layout == JsonLayout::Array && page.count > 0 {
+            out.push(',');
+        }
+        write_api_json(out, id, row.try_get(1)?, row.try_get(2)?, row.try_get::<&str, _>(3)?);
+        if layout == JsonLayout::Lines {
+            out.push('\n');
+        }
+        page.count += 1;
+        page.last_id = Some(id);
+    }
+    Ok(page)
 }
 
 /// The grasp with this id, if stored.

@@ -10,7 +10,7 @@ use axum::body::Body;
 use axum::extract::{RawQuery, State};
 use axum::http::{header, HeaderMap};
 use axum::response::{IntoResponse, Response};
-use dexgrasp_store::read::{self, GraspFilter, GraspRow};
+use dexgrasp_store::read::{self, GraspFilter, JsonLayout, JsonPage};
 use dexgrasp_store::PgPool;
 
 use super::auth::{check, Access};
@@ -20,7 +20,8 @@ use super::grasps::{filter_of, FILTER_PARAMS};
 use super::query::QueryPairs;
 
 enum Next {
-    Rows(Vec<GraspRow>),
+    /// A chunk already written (the first, read before answering) and the page it was.
+    Written(String, JsonPage),
     After(i64),
     Done,
 }
@@ -42,17 +43,15 @@ pub async fn stream(
     let query = QueryPairs::parse(raw.as_deref(), &FILTER_PARAMS)?;
     let filter = filter_of(&query)?;
     let chunk = ctx.config.export_chunk.max(1);
-    let first = read::grasp_chunk(&ctx.pool, &filter, None, chunk).await?;
-    let export = Export { pool: ctx.pool.clone(), filter, chunk, next: Next::Rows(first) };
+    let (first, page) = read_chunk(&ctx.pool, &filter, None, chunk).await?;
+    let export = Export { pool: ctx.pool.clone(), filter, chunk, next: Next::Written(first, page) };
     let body = futures::stream::unfold(export, |mut export| async move {
-        let rows = match std::mem::replace(&mut export.next, Next::Done) {
+        let (text, page) = match std::mem::replace(&mut export.next, Next::Done) {
             Next::Done => return None,
-            Next::Rows(rows) => rows,
+            Next::Written(text, page) => (text, page),
             Next::After(after) => {
-                match read::grasp_chunk(&export.pool, &export.filter, Some(after), export.chunk)
-                    .await
-                {
-                    Ok(rows) => rows,
+                match read_chunk(&export.pool, &export.filter, Some(after), export.chunk).await {
+                    Ok(written) => written,
                     Err(err) => {
                         tracing::error!(error = %err, "export aborted by a database error");
                         return Some((Err(std::io::Error::other(err.to_string())), export));
@@ -60,18 +59,28 @@ pub async fn stream(
                 }
             }
         };
-        if rows.is_empty() {
+        if page.count == 0 {
             return None;
         }
-        if rows.len() == export.chunk as usize {
-            export.next = Next::After(rows[rows.len() - 1].id);
-        }
-        let mut text = String::with_capacity(rows.iter().map(|r| r.record_json.len() + 121).sum());
-        for row in &rows {
-            text.push_str(&row.api_json());
-            text.push('\n');
+        if let Some(last) = page.last_id.filter(|_| page.count == export.chunk as usize) {
+            export.next = Next::After(last);
         }
         Some((Ok::<_, std::io::Error>(text), export))
     });
     Ok(([(header::CONTENT_TYPE, "application/x-ndjson")], Body::from_stream(body)).into_response())
+}
+
+/// One chunk of the export as JSON Lines text.
+async fn read_chunk(
+    pool: &PgPool,
+    filter: &GraspFilter,
+    after: Option<i64>,
+    chunk: u32,
+) -> Result<(String, JsonPage), dexgrasp_store::StoreError> {
+    // About 600 bytes per grasp line; the string grows if records are larger.
+    let mut text = String::with_capacity(chunk as usize * 640);
+    let page =
+        read::grasp_page_json(pool, filter, after, chunk, false, JsonLayout::Lines, &mut text)
+            .await?;
+    Ok((text, page))
 }

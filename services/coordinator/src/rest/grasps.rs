@@ -8,7 +8,7 @@
 use axum::extract::{Path, RawQuery, State};
 use axum::http::{header, HeaderMap};
 use axum::response::{IntoResponse, Response};
-use dexgrasp_store::read::{self, GraspFilter};
+use dexgrasp_store::read::{self, GraspFilter, JsonLayout};
 
 use super::auth::{check, Access};
 use super::batches::limit_of;
@@ -74,21 +74,18 @@ pub async fn list(
                 .map_err(|_| ApiError::bad_request("invalid cursor"))?,
         ),
     };
-    let rows = read::grasp_page(&ctx.pool, &filter, after, limit).await?;
-    // Assembled as text: the records are not parsed and re-serialised.
-    let mut body = String::with_capacity(rows.iter().map(|r| r.record_json.len() + 120).sum());
+    // Written as text straight from the result rows: the records are not parsed and
+    // re-serialised.
+    let mut body = String::with_capacity(16 * 1024);
     body.push_str("{\"items\":[");
-    for (i, row) in rows.iter().enumerate() {
-        if i > 0 {
-            body.push(',');
-        }
-        body.push_str(&row.api_json());
-    }
+    let page =
+        read::grasp_page_json(&ctx.pool, &filter, after, limit, true, JsonLayout::Array, &mut body)
+            .await?;
     body.push_str("],\"next_cursor\":");
-    match rows.last().filter(|_| rows.len() == limit as usize) {
+    match page.last_id.filter(|_| page.count == limit as usize) {
         Some(last) => {
             body.push('"');
-            body.push_str(&cursor::encode(&scope, &last.id.to_string()));
+            body.push_str(&cursor::encode(&scope, &last.to_string()));
             body.push('"');
         }
         None => body.push_str("null"),
