@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
 
-use dexgrasp_coordinator::rest::{router_with, ApiContext, RestConfig};
+use dexgrasp_coordinator::rest::{nodelay, router_with, ApiContext, RestConfig};
 use dexgrasp_format::{GraspRecord, Validation, Wrist};
 use dexgrasp_store::testing::TestDatabase;
 use dexgrasp_store::{ClaimRequest, Completion, PartYield, PgStore, PgStoreConfig, Store};
@@ -65,8 +65,10 @@ impl App {
     async fn spawn(config: RestConfig) -> App {
         let db = TestDatabase::create(16).await.expect("fresh test database");
         let store = Arc::new(PgStore::new(db.pool().clone(), PgStoreConfig::default()));
+        // Reads on a pool of their own, as the coordinator runs them (generic plans).
+        let reads = dexgrasp_store::connect_reads(db.url(), 4).await.expect("read pool");
         let ctx = ApiContext::new(
-            db.pool().clone(),
+            reads,
             store.clone(),
             config,
             Arc::new(AtomicBool::new(false)),
@@ -76,7 +78,7 @@ impl App {
         let base = format!("http://{}", listener.local_addr().expect("addr"));
         let router = router_with(ctx);
         let server = tokio::spawn(async move {
-            axum::serve(listener, router).await.expect("serve");
+            axum::serve(nodelay(listener), router).await.expect("serve");
         });
         App { db, base, http: reqwest::Client::new(), store, server }
     }

@@ -55,8 +55,35 @@ pub const RANDOM_PAGE_COST: &str = "1.1";
 /// Opens a connection pool of at most `max_connections` to `database_url`. Its sessions plan
 /// with [`RANDOM_PAGE_COST`].
 pub async fn connect(database_url: &str, max_connections: u32) -> Result<PgPool, StoreError> {
+    connect_with(database_url, max_connections, &[("random_page_cost", RANDOM_PAGE_COST)]).await
+}
+
+/// Opens a pool for the read models ([`read`]): as [`connect`], and its sessions run prepared
+/// statements with generic plans (`plan_cache_mode = force_generic_plan`).
+///
+/// Each read is one of a few statement shapes (a keyset page under a combination of filters)
+/// that every index in `migrations/` serves whatever the values, and PostgreSQL's default
+/// (`auto`) re-planned them on every execution: the generic plan of a grasp page is estimated
+/// dearer than the custom plans (it cannot see the `LIMIT`), so the server never switched to
+/// it. On a filtered page of 100 grasps planning took as long as executing (0.15 ms each); with
+/// generic plans `GET /v1/grasps` went from 3 000 to 3 650 requests/s on a 2-core host
+/// (`tests/tests/api_load.rs`, 1 M grasps, 64 clients).
+pub async fn connect_reads(database_url: &str, max_connections: u32) -> Result<PgPool, StoreError> {
+    connect_with(
+        database_url,
+        max_connections,
+        &[("random_page_cost", RANDOM_PAGE_COST), ("plan_cache_mode", "force_generic_plan")],
+    )
+    .await
+}
+
+async fn connect_with(
+    database_url: &str,
+    max_connections: u32,
+    settings: &[(&str, &str)],
+) -> Result<PgPool, StoreError> {
     let options = <sqlx::postgres::PgConnectOptions as std::str::FromStr>::from_str(database_url)?
-        .options([("random_page_cost", RANDOM_PAGE_COST)]);
+        .options(settings.iter().copied());
     let pool = sqlx::postgres::PgPoolOptions::new()
         .max_connections(max_connections.max(1))
         .acquire_timeout(std::time::Duration::from_secs(10))

@@ -83,7 +83,12 @@ async fn work(url: String, worker: usize) -> u64 {
 }
 
 fn benches(c: &mut Criterion) {
-    let (runtime, db, store) = bench_store(CLIENTS as u32 + 4);
+    // The coordinator's database pool: `DEXGRASP_BENCH_POOL` sessions (default CLIENTS + 4).
+    let pool = std::env::var("DEXGRASP_BENCH_POOL")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(CLIENTS as u32 + 4);
+    let (runtime, db, store) = bench_store(pool);
     let loopback: SocketAddr = "127.0.0.1:0".parse().expect("address");
     let config = CoordinatorConfig::new(loopback, loopback, TOKEN)
         .with_lease_duration(Duration::from_secs(600));

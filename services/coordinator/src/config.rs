@@ -3,6 +3,37 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
+/// Database sessions of one coordinator, per pool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PoolSizes {
+    /// The job engine's pool: claims, heartbeats, completions (their commits wait on the
+    /// database's WAL flushes, so more sessions than cores pay: no-op jobs over gRPC ran at
+    /// 2 200–2 400/s with 12 sessions and 1 900/s with 3 on a 2-core host).
+    pub engine: u32,
+    /// The REST API's read pool (CPU-bound queries: sessions beyond the cores only queue for
+    /// them; see [`PoolSizes::default_api`]).
+    pub api: u32,
+}
+
+impl PoolSizes {
+    /// The default engine pool.
+    pub const DEFAULT_ENGINE: u32 = 8;
+
+    /// The default API read pool: this host's cores + 1 (2–16). On a 2-core host running the
+    /// database too, `GET /v1/grasps` at 64 clients had p99 17.6 ms with 3 sessions, 20–22 ms
+    /// with 4 and 24–25 ms with 8 (`tests/tests/api_load.rs`).
+    pub fn default_api() -> u32 {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        (cores + 1).clamp(2, 16) as u32
+    }
+}
+
+impl Default for PoolSizes {
+    fn default() -> Self {
+        Self { engine: Self::DEFAULT_ENGINE, api: Self::default_api() }
+    }
+}
+
 /// Everything the coordinator needs to know besides its database. Its `Debug` output shows
 /// whether each token is set, never the token.
 #[derive(Clone)]

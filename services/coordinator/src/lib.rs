@@ -28,7 +28,7 @@ pub mod service;
 pub mod state;
 pub mod submit;
 
-pub use config::CoordinatorConfig;
+pub use config::{CoordinatorConfig, PoolSizes};
 pub use error::CoordinatorError;
 pub use server::{serve_until_signal, wait_for_signal, Coordinator};
 pub use state::AppState;

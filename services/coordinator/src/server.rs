@@ -13,7 +13,7 @@ use tonic_health::server::HealthReporter;
 use tracing::{info, warn};
 
 use crate::service::WorkerGrpc;
-use crate::{loops, AppState, CoordinatorConfig, CoordinatorError};
+use crate::{loops, AppState, CoordinatorConfig, CoordinatorError, PoolSizes};
 
 /// A running coordinator: its servers and loops run on the Tokio runtime that started it.
 pub struct Coordinator {
@@ -35,17 +35,19 @@ impl std::fmt::Debug for Coordinator {
 }
 
 impl Coordinator {
-    /// Connects to `database_url`, applies the migrations and starts.
+    /// Connects to `database_url` (two pools: `pools.engine` sessions for the job engine,
+    /// `pools.api` for the REST API's reads), applies the migrations and starts.
     pub async fn connect(
         database_url: &str,
-        max_connections: u32,
+        pools: PoolSizes,
         store_config: PgStoreConfig,
         config: CoordinatorConfig,
     ) -> Result<Self, CoordinatorError> {
-        let pool = dexgrasp_store::connect(database_url, max_connections).await?;
+        let pool = dexgrasp_store::connect(database_url, pools.engine).await?;
         dexgrasp_store::migrate(&pool).await?;
+        let reads = dexgrasp_store::connect_reads(database_url, pools.api).await?;
         let store = PgStore::new(pool.clone(), store_config);
-        Self::start(AppState::new(Arc::new(store), pool, config)).await
+        Self::start(AppState::new(Arc::new(store), pool, config).with_read_pool(reads)).await
     }
 
     /// Binds both ports and starts the gRPC server, the REST server and the background loops.
@@ -89,7 +91,7 @@ impl Coordinator {
         let mut rest_stop = shutdown.subscribe();
         let router = crate::rest::router(state.clone());
         let rest = tokio::spawn(async move {
-            axum::serve(rest_listener, router)
+            axum::serve(crate::rest::nodelay(rest_listener), router)
                 .with_graceful_shutdown(async move {
                     let _ = rest_stop.wait_for(|stop| *stop).await;
                 })

@@ -19,6 +19,10 @@ pub struct AppState {
     pub store: Arc<dyn Store>,
     /// The database pool, for read models outside the [`Store`] trait.
     pub pool: PgPool,
+    /// The REST API's read queries run here: by default `pool`; a pool of its own (see
+    /// [`AppState::with_read_pool`]) keeps dataset reads and job traffic from queueing behind
+    /// each other.
+    pub read_pool: PgPool,
     /// Settings.
     pub config: Arc<CoordinatorConfig>,
     /// Prometheus metrics (render with [`Metrics::render`]).
@@ -33,12 +37,19 @@ impl AppState {
     pub fn new(store: Arc<dyn Store>, pool: PgPool, config: CoordinatorConfig) -> Self {
         Self {
             store,
+            read_pool: pool.clone(),
             pool,
             config: Arc::new(config),
             metrics: Arc::new(Metrics::new()),
             leases: Arc::new(LeaseCache::new(LEASE_CACHE_CAPACITY)),
             draining: Arc::new(AtomicBool::new(false)),
         }
+    }
+
+    /// The same state with the REST API's reads on `read_pool`.
+    pub fn with_read_pool(mut self, read_pool: PgPool) -> Self {
+        self.read_pool = read_pool;
+        self
     }
 
     /// Whether shutdown has begun: no new leases, `/readyz` and gRPC health report not ready.

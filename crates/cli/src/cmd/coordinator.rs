@@ -8,7 +8,7 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use dexgrasp_coordinator::{Coordinator, CoordinatorConfig};
+use dexgrasp_coordinator::{Coordinator, CoordinatorConfig, PoolSizes};
 use dexgrasp_store::{PgStoreConfig, RetryPolicy};
 
 /// Arguments of `dexgrasp coordinator`.
@@ -44,10 +44,14 @@ pub struct Args {
     /// How long a graceful shutdown waits for in-flight requests, seconds.
     #[arg(long, env = "DEXGRASP_DRAIN_TIMEOUT_SECONDS", default_value_t = 30.0)]
     drain_timeout_seconds: f64,
-    /// Database sessions of this coordinator (claims, completions and the REST API together);
-    /// about 4 × the database host's cores (docs/operations.md).
-    #[arg(long, env = "DEXGRASP_DATABASE_CONNECTIONS", default_value_t = 8)]
+    /// Database sessions of this coordinator's job engine (claims, heartbeats, completions;
+    /// docs/operations.md).
+    #[arg(long, env = "DEXGRASP_DATABASE_CONNECTIONS", default_value_t = PoolSizes::DEFAULT_ENGINE)]
     database_connections: u32,
+    /// Database sessions of the REST API's reads, a pool of their own [default: this host's
+    /// cores + 1].
+    #[arg(long, env = "DEXGRASP_API_DATABASE_CONNECTIONS")]
+    api_database_connections: Option<u32>,
 }
 
 fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
@@ -79,7 +83,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let runtime = tokio::runtime::Runtime::new().context("cannot start the async runtime")?;
     runtime.block_on(async move {
-        let coordinator = Coordinator::connect(&args.database_url, args.database_connections, store_config, config)
+        let pools = PoolSizes {
+            engine: args.database_connections,
+            api: args.api_database_connections.unwrap_or_else(PoolSizes::default_api),
+        };
+        let coordinator = Coordinator::connect(&args.database_url, pools, store_config, config)
             .await
             .context("cannot start the coordinator")?;
         println!(

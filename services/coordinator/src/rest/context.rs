@@ -72,7 +72,7 @@ impl ApiContext {
         };
         let app = state.clone();
         Self::with_draining(
-            state.pool.clone(),
+            state.read_pool.clone(),
             state.store.clone(),
             config,
             Arc::new(move || app.is_draining()),

@@ -35,6 +35,20 @@ pub use config::RestConfig;
 pub use context::ApiContext;
 pub use error::{ApiError, ApiResult};
 
+/// `listener` with `TCP_NODELAY` set on every accepted connection, as the REST server runs
+/// (axum leaves Nagle's algorithm on, so the tail of a response could wait for the client's
+/// acknowledgement of its head).
+pub fn nodelay(
+    listener: tokio::net::TcpListener,
+) -> axum::serve::TapIo<tokio::net::TcpListener, fn(&mut tokio::net::TcpStream)> {
+    fn set(tcp: &mut tokio::net::TcpStream) {
+        if let Err(err) = tcp.set_nodelay(true) {
+            tracing::debug!(%err, "cannot set TCP_NODELAY on a REST connection");
+        }
+    }
+    axum::serve::ListenerExt::tap_io(listener, set as fn(&mut tokio::net::TcpStream))
+}
+
 /// The REST routes for the coordinator, served on `listen`.
 pub fn router(state: crate::AppState) -> Router {
     router_with(ApiContext::from_app_state(&state))
