@@ -172,6 +172,19 @@ pub struct SimConfig {
     /// The thresholds are checked every this many steps; a direction that already failed stops
     /// early (DexGraspBench checks every 50 steps and stops too).
     pub check_every_steps: usize,
+    /// A direction that has **settled** also stops early: when the object's centre of mass moved
+    /// less than [`settle_translation_mm`](Self::settle_translation_mm) and it turned less than
+    /// [`settle_rotation_deg`](Self::settle_rotation_deg) over each of the last this many check
+    /// intervals, and going on at the last interval's rate for the rest of the push would still
+    /// stay inside the thresholds, the push ends there and passes with the motion so far. 0
+    /// simulates every push for its full duration (DexGraspBench's behaviour). An approximation:
+    /// with a constant load and fixed motor targets a held object at rest stays at rest, so a
+    /// settled grasp's verdict cannot change; `docs/validation.md` has the measured agreement.
+    pub settle_checks: usize,
+    /// Largest centre-of-mass motion over one check interval that counts as at rest, millimetres.
+    pub settle_translation_mm: f64,
+    /// Largest rotation over one check interval that counts as at rest, degrees.
+    pub settle_rotation_deg: f64,
     /// How the finger links are joined and driven in rapier (see `sim.rs`).
     pub articulation: Articulation,
     /// Time constant `T` of the joint servos of [`Articulation::Impulse`], seconds: a free
@@ -207,6 +220,9 @@ impl Default for SimConfig {
             max_translation_mm: 50.0,
             max_rotation_deg: 15.0,
             check_every_steps: 50,
+            settle_checks: 1,
+            settle_translation_mm: 0.2,
+            settle_rotation_deg: 0.2,
             all_directions: true,
             articulation: Articulation::Impulse,
             servo_time_constant_s: 0.02,
@@ -251,6 +267,8 @@ impl ValidateConfig {
             ("sim.servo_time_constant_s", self.sim.servo_time_constant_s),
             ("sim.max_translation_mm", self.sim.max_translation_mm),
             ("sim.max_rotation_deg", self.sim.max_rotation_deg),
+            ("sim.settle_translation_mm", self.sim.settle_translation_mm),
+            ("sim.settle_rotation_deg", self.sim.settle_rotation_deg),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {

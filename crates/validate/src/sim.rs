@@ -99,6 +99,8 @@ pub(crate) struct PushOutcome {
     pub ok: bool,
     pub translation_mm: f64,
     pub rotation_deg: f64,
+    /// Steps simulated (fewer than the push's duration when it failed or settled early).
+    pub steps: usize,
 }
 
 /// A complete rapier world holding the hand and the object.
@@ -380,13 +382,16 @@ impl World {
     }
 
     /// Pushes the object along `direction` (unit) with its weight for the configured duration,
-    /// stopping early once it has failed.
+    /// stopping early once it has failed or settled ([`SimConfig::settle_checks`]).
     pub(crate) fn push(mut self, direction: Vector3<f64>) -> PushOutcome {
         let mut pipeline = PhysicsPipeline::new();
         let force = direction * (self.config.object_mass_kg * self.config.gravity);
         self.bodies[self.object].add_force(force, true);
         let total = (self.config.push_duration_s / self.config.dt).round() as usize;
         let mut done = 0;
+        let mut previous = *self.bodies[self.object].position();
+        let mut still = 0;
+        let mut settled = None;
         while done < total {
             let chunk = self.config.check_every_steps.min(total - done);
             self.step(&mut pipeline, chunk);
@@ -395,14 +400,39 @@ impl World {
             if !self.within_thresholds(t, r) || !t.is_finite() || !r.is_finite() {
                 break;
             }
+            // Motion over this interval: centre-of-mass travel and rotation (not the change of
+            // the distances from the start, which a circling object would keep constant).
+            let pose = *self.bodies[self.object].position();
+            let com = self.bodies[self.object].mass_properties().local_mprops.local_com;
+            let step_mm = (pose * com - previous * com).norm() * 1e3;
+            let step_deg = (previous.rotation.inverse() * pose.rotation).angle().to_degrees();
+            previous = pose;
+            let settle = &self.config;
+            if settle.settle_checks == 0 {
+                continue;
+            }
+            if step_mm < settle.settle_translation_mm && step_deg < settle.settle_rotation_deg {
+                still += 1;
+            } else {
+                still = 0;
+            }
+            // The motion at the push's end if it went on at this interval's rate.
+            let intervals_left = (total - done) as f64 / settle.check_every_steps as f64;
+            let end = (t + step_mm * intervals_left, r + step_deg * intervals_left);
+            if still >= settle.settle_checks && self.within_thresholds(end.0, end.1) {
+                settled = Some(end);
+                break;
+            }
         }
-        let (translation_mm, rotation_deg) = self.object_motion();
+        // A settled push reports the motion extrapolated to its end, not the motion so far.
+        let (translation_mm, rotation_deg) = settled.unwrap_or_else(|| self.object_motion());
         PushOutcome {
             ok: translation_mm.is_finite()
                 && rotation_deg.is_finite()
                 && self.within_thresholds(translation_mm, rotation_deg),
             translation_mm,
             rotation_deg,
+            steps: done,
         }
     }
 }
@@ -527,5 +557,44 @@ mod tests {
         assert!(strong > held, "4× the torque limit held {strong} N, the default {held} N");
         let slippery = gripper_holding_load(&SimConfig { friction: 0.0, ..defaults });
         assert_eq!(slippery, 0.0, "without friction nothing holds a load along the pads");
+    }
+
+    /// A held object settles: with the settle stop (the default) the pushes of the gripper's box
+    /// that come to rest end well before their 2 s, each with the verdict of the full push and
+    /// nearly its final motion (extrapolated); a push that keeps creeping runs its duration.
+    #[test]
+    fn a_settled_push_stops_early_with_the_full_push_verdict() {
+        use crate::object::ObjectGeometry;
+        let (object, hand, palm) = crate::fixtures::holding_scene();
+        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
+        let settling = SimConfig::default();
+        assert!(settling.settle_checks > 0, "settling is on by default");
+        let full = SimConfig { settle_checks: 0, ..settling.clone() };
+        let pushes = |config: &SimConfig| {
+            let mut world = World::new(&hand, &sim_object, &palm, &[-0.2; 4], config);
+            world.close(&[0.0; 4], &[0.2; 4]);
+            DIRECTIONS.map(|(_, dir)| world.clone().push(Vector3::from(dir)))
+        };
+        let total = (full.push_duration_s / full.dt).round() as usize;
+        let mut early = 0;
+        for (i, (a, b)) in pushes(&settling).iter().zip(pushes(&full).iter()).enumerate() {
+            let name = DIRECTIONS[i].0;
+            assert!(a.ok && b.ok, "{name}: the gripper holds the box: {a:?}, full {b:?}");
+            assert_eq!(b.steps, total, "{name}: the full push runs its duration");
+            if a.steps < total {
+                early += 1;
+                assert!(a.steps <= total / 2, "{name}: settled only after {} steps", a.steps);
+                // The extrapolation runs the last interval's travel on, in whatever direction:
+                // an upper estimate of a slowing creep.
+                assert!(
+                    (a.translation_mm - b.translation_mm).abs() < 1.0,
+                    "{name}: {a:?} vs {b:?}"
+                );
+                assert!((a.rotation_deg - b.rotation_deg).abs() < 1.0, "{name}: {a:?} vs {b:?}");
+            } else {
+                assert_eq!(a, b, "{name}: a push that never settled is the full push");
+            }
+        }
+        assert!(early >= 3, "{early} of 6 pushes settled early");
     }
 }
