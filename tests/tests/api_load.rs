@@ -5,7 +5,7 @@
 //! suite fast. The benchmark figures are taken with the full size:
 //!
 //! ```sh
-//! DEXGRASP_API_LOAD_GRASPS=1000000 DEXGRASP_API_LOAD_REQUESTS=50 \
+//! DEXGRASP_API_LOAD_GRASPS=1000000 DEXGRASP_API_LOAD_REQUESTS=300 \
 //!   cargo test --release -p dexgrasp-e2e --test api_load -- --nocapture
 //! ```
 //!
