@@ -35,8 +35,17 @@ pub struct EnergyConfig {
     /// surface (the validator's squeeze closes that gap) and keeps the exact shapes, which the
     /// validator checks against its 3 mm limit, shallower than 3 mm on the example objects.
     pub pen_allowance: f64,
-    /// Weight of the self-penetration between non-adjacent links' spheres (per metre).
+    /// Weight of the self-penetration between non-adjacent links' spheres (per metre), for wrap
+    /// grasps. 175 rather than 100: a wrap closes all five fingers around the part, and at 100
+    /// the valid wraps kept 0.6 mm of exact self-penetration (hammer handle; 0.23 mm on the
+    /// bottle body). On 96 candidates each (`cargo run -p dexgrasp-synth --example tune --
+    /// hammer handle wrap 96 '{"energy":{"w_spen":100}}'`): hammer handle 16 → 17 valid, mean
+    /// self-penetration 0.60 → 0.04 mm; bottle body 8 → 7 valid, 0.23 → 0.07 mm (penetration
+    /// 1.25 → 0.55 mm). 150 kept 0.32 mm, 200–250 reach 0.00 mm with 14–15 valid.
     pub w_spen: f64,
+    /// Weight of the self-penetration for pinch grasps (100). Their three fingers stay apart:
+    /// the valid hammer-handle pinches have none at 100, and 175 took them from 9 to 6 of 96.
+    pub w_spen_pinch: f64,
     /// Weight of the contact-direction term (dimensionless).
     pub w_dir: f64,
     /// Weight of the palm term inside `E_dis` for wrap grasps. 10 rather than 1: see
@@ -88,11 +97,12 @@ pub struct EnergyConfig {
 
 impl EnergyConfig {
     /// The weights a grasp of `style` is optimised with: pinches take `w_palm_pinch` as their
-    /// palm weight.
+    /// palm weight and `w_spen_pinch` as their self-penetration weight.
     pub fn for_style(&self, style: Style) -> EnergyConfig {
         let mut config = self.clone();
         if style == Style::Pinch {
             config.w_palm = self.w_palm_pinch;
+            config.w_spen = self.w_spen_pinch;
         }
         config
     }
@@ -108,7 +118,8 @@ impl Default for EnergyConfig {
             w_limit: 10.0,
             w_pen: 300.0,
             pen_allowance: 0.002,
-            w_spen: 100.0,
+            w_spen: 175.0,
+            w_spen_pinch: 100.0,
             w_dir: 0.2,
             w_palm: 10.0,
             w_palm_pinch: 1.0,
@@ -262,6 +273,7 @@ impl SynthConfig {
             ("energy.w_pen", e.w_pen),
             ("energy.pen_allowance", e.pen_allowance),
             ("energy.w_spen", e.w_spen),
+            ("energy.w_spen_pinch", e.w_spen_pinch),
             ("energy.w_dir", e.w_dir),
             ("energy.w_palm", e.w_palm),
             ("energy.w_palm_pinch", e.w_palm_pinch),
@@ -359,12 +371,18 @@ mod tests {
     }
 
     #[test]
-    fn pinches_take_their_own_palm_weight_and_nothing_else_changes() {
-        let config = EnergyConfig { w_palm: 7.0, w_palm_pinch: 0.5, ..EnergyConfig::default() };
+    fn pinches_take_their_own_palm_and_spen_weights_and_nothing_else_changes() {
+        let config = EnergyConfig {
+            w_palm: 7.0,
+            w_palm_pinch: 0.5,
+            w_spen: 170.0,
+            w_spen_pinch: 90.0,
+            ..EnergyConfig::default()
+        };
         assert_eq!(config.for_style(Style::Wrap), config);
         let pinch = config.for_style(Style::Pinch);
-        assert_eq!(pinch.w_palm, 0.5);
-        assert_eq!(EnergyConfig { w_palm: 7.0, ..pinch }, config);
+        assert_eq!((pinch.w_palm, pinch.w_spen), (0.5, 90.0));
+        assert_eq!(EnergyConfig { w_palm: 7.0, w_spen: 170.0, ..pinch }, config);
     }
 
     #[test]
