@@ -388,6 +388,12 @@ impl World {
         let force = direction * (self.config.object_mass_kg * self.config.gravity);
         self.bodies[self.object].add_force(force, true);
         let total = (self.config.push_duration_s / self.config.dt).round() as usize;
+        // The closing alone may have carried the object out of bounds (the motion is measured
+        // from its pose before closing): such a push fails before its first step.
+        let (t, r) = self.object_motion();
+        if !(t.is_finite() && r.is_finite() && self.within_thresholds(t, r)) {
+            return PushOutcome { ok: false, translation_mm: t, rotation_deg: r, steps: 0 };
+        }
         let mut done = 0;
         let mut previous = *self.bodies[self.object].position();
         let mut still = 0;
@@ -596,5 +602,25 @@ mod tests {
             }
         }
         assert!(early >= 3, "{early} of 6 pushes settled early");
+    }
+
+    /// An object the closing already carried out of bounds fails every push before its first
+    /// step, reporting where it is.
+    #[test]
+    fn an_object_out_of_bounds_after_closing_fails_without_a_step() {
+        use crate::object::ObjectGeometry;
+        let (object, hand, palm) = crate::fixtures::holding_scene();
+        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
+        let mut world = World::new(&hand, &sim_object, &palm, &[-0.2; 4], &SimConfig::default());
+        world.close(&[0.0; 4], &[0.2; 4]);
+        let mut moved = world.clone();
+        let body = moved.object;
+        moved.bodies[body].set_translation(Vector3::new(0.0, 0.06, 0.0), true);
+        for (name, dir) in DIRECTIONS {
+            let outcome = moved.clone().push(Vector3::from(dir));
+            assert!(!outcome.ok && outcome.steps == 0, "{name}: {outcome:?}");
+            assert!((outcome.translation_mm - 60.0).abs() < 1.0, "{name}: {outcome:?}");
+            assert!(world.clone().push(Vector3::from(dir)).ok, "{name}: the held box passes");
+        }
     }
 }
