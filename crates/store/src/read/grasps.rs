@@ -141,26 +141,7 @@ pub async fn grasp_page(
     after: Option<i64>,
     limit: u32,
 ) -> Result<Vec<GraspRow>, StoreError> {
-    grasp_page_unbounded(pool, filter, after, capped(limit)).await
-}
-
-/// [`grasp_page`] without the page cap, for exports that stream chunk after chunk.
-pub async fn grasp_chunk(
-    pool: &PgPool,
-    filter: &GraspFilter,
-    after: Option<i64>,
-    limit: u32,
-) -> Result<Vec<GraspRow>, StoreError> {
-    grasp_page_unbounded(pool, filter, after, i64::from(limit.max(1))).await
-}
-
-async fn grasp_page_unbounded(
-    pool: &PgPool,
-    filter: &GraspFilter,
-    after: Option<i64>,
-    limit: i64,
-) -> Result<Vec<GraspRow>, StoreError> {
-    let rows = page_query(filter, after, limit).build().fetch_all(pool).await?;
+    let rows = page_query(filter, after, capped(limit)).build().fetch_all(pool).await?;
     rows.iter().map(row_of).collect()
 }
 
@@ -177,9 +158,10 @@ fn page_query(filter: &GraspFilter, after: Option<i64>, limit: i64) -> QueryBuil
     query
 }
 
-/// [`grasp_page`] (or, with `cap` false, [`grasp_chunk`]) written straight into `out` as API
-/// JSON objects ([`GraspRow::api_json`]) in `layout`, row by row as they arrive: no per-row
-/// `GraspRow` is built. On an error `out` may hold part of the page.
+/// [`grasp_page`] written straight into `out` as API JSON objects ([`GraspRow::api_json`]) in
+/// `layout`, row by row as they arrive: no per-row `GraspRow` is built. With `cap` false the
+/// page cap does not apply (exports stream chunk after chunk). On an error `out` may hold part
+/// of the page.
 pub async fn grasp_page_json(
     pool: &PgPool,
     filter: &GraspFilter,

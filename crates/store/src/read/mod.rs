@@ -15,8 +15,7 @@ pub use batches::{
     batch_page, batch_progress, BatchFailure, BatchKey, BatchProgress, BatchSummary,
 };
 pub use grasps::{
-    grasp_by_id, grasp_chunk, grasp_page, grasp_page_json, GraspFilter, GraspRow, JsonLayout,
-    JsonPage,
+    grasp_by_id, grasp_page, grasp_page_json, GraspFilter, GraspRow, JsonLayout, JsonPage,
 };
 pub use objects::{object_page, ObjectFilter, ObjectSummary};
 pub use schema::pending_migrations;
