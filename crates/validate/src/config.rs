@@ -176,7 +176,8 @@ pub struct SimConfig {
     /// less than [`settle_translation_mm`](Self::settle_translation_mm) and it turned less than
     /// [`settle_rotation_deg`](Self::settle_rotation_deg) over each of the last this many check
     /// intervals, and going on at the last interval's rate for the rest of the push would still
-    /// stay inside the thresholds, the push ends there and passes with the motion so far. 0
+    /// stay inside the thresholds, the push ends there and passes, reporting the motion
+    /// extrapolated to the push's end at that interval's rate. 0
     /// simulates every push for its full duration (DexGraspBench's behaviour). An approximation:
     /// with a constant load and fixed motor targets a held object at rest stays at rest, so a
     /// settled grasp's verdict cannot change; `docs/validation.md` has the measured agreement.

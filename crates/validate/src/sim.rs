@@ -369,15 +369,23 @@ impl World {
 
     /// Object displacement since the start: centre-of-mass translation (mm) and rotation (deg).
     pub(crate) fn object_motion(&self) -> (f64, f64) {
+        self.object_motion_since(&self.object_start)
+    }
+
+    /// Object displacement from the pose `from` to its current pose, as [`Self::object_motion`].
+    fn object_motion_since(&self, from: &Isometry3<f64>) -> (f64, f64) {
         let body = &self.bodies[self.object];
         let com_in_body = body.mass_properties().local_mprops.local_com;
-        let moved = body.position() * com_in_body - self.object_start * com_in_body;
-        let turned = self.object_start.rotation.inverse() * body.rotation();
+        let moved = body.position() * com_in_body - from * com_in_body;
+        let turned = from.rotation.inverse() * body.rotation();
         (moved.norm() * 1e3, turned.angle().to_degrees())
     }
 
+    /// Whether a motion is finite and inside the pass thresholds.
     fn within_thresholds(&self, translation_mm: f64, rotation_deg: f64) -> bool {
-        translation_mm < self.config.max_translation_mm
+        translation_mm.is_finite()
+            && rotation_deg.is_finite()
+            && translation_mm < self.config.max_translation_mm
             && rotation_deg < self.config.max_rotation_deg
     }
 
@@ -388,54 +396,50 @@ impl World {
         let force = direction * (self.config.object_mass_kg * self.config.gravity);
         self.bodies[self.object].add_force(force, true);
         let total = (self.config.push_duration_s / self.config.dt).round() as usize;
-        // The closing alone may have carried the object out of bounds (the motion is measured
-        // from its pose before closing): such a push fails before its first step.
-        let (t, r) = self.object_motion();
-        if !(t.is_finite() && r.is_finite() && self.within_thresholds(t, r)) {
-            return PushOutcome { ok: false, translation_mm: t, rotation_deg: r, steps: 0 };
-        }
+        let interval = self.config.check_every_steps;
         let mut done = 0;
         let mut previous = *self.bodies[self.object].position();
         let mut still = 0;
         let mut settled = None;
-        while done < total {
-            let chunk = self.config.check_every_steps.min(total - done);
-            self.step(&mut pipeline, chunk);
-            done += chunk;
-            let (t, r) = self.object_motion();
-            if !self.within_thresholds(t, r) || !t.is_finite() || !r.is_finite() {
-                break;
-            }
-            // Motion over this interval: centre-of-mass travel and rotation (not the change of
-            // the distances from the start, which a circling object would keep constant).
-            let pose = *self.bodies[self.object].position();
-            let com = self.bodies[self.object].mass_properties().local_mprops.local_com;
-            let step_mm = (pose * com - previous * com).norm() * 1e3;
-            let step_deg = (previous.rotation.inverse() * pose.rotation).angle().to_degrees();
-            previous = pose;
-            let settle = &self.config;
-            if settle.settle_checks == 0 {
-                continue;
-            }
-            if step_mm < settle.settle_translation_mm && step_deg < settle.settle_rotation_deg {
-                still += 1;
-            } else {
-                still = 0;
-            }
-            // The motion at the push's end if it went on at this interval's rate.
-            let intervals_left = (total - done) as f64 / settle.check_every_steps as f64;
-            let end = (t + step_mm * intervals_left, r + step_deg * intervals_left);
-            if still >= settle.settle_checks && self.within_thresholds(end.0, end.1) {
-                settled = Some(end);
-                break;
+        // The closing alone may have carried the object out of bounds (the motion is measured
+        // from its pose before closing): such a push fails before its first step.
+        let (t, r) = self.object_motion();
+        if self.within_thresholds(t, r) {
+            while done < total {
+                let chunk = interval.min(total - done);
+                self.step(&mut pipeline, chunk);
+                done += chunk;
+                let (t, r) = self.object_motion();
+                if !self.within_thresholds(t, r) {
+                    break;
+                }
+                if self.config.settle_checks == 0 {
+                    continue;
+                }
+                // Motion over this interval: centre-of-mass travel and rotation (not the change
+                // of the distances from the start, which a circling object would keep constant).
+                let (step_mm, step_deg) = self.object_motion_since(&previous);
+                previous = *self.bodies[self.object].position();
+                if step_mm < self.config.settle_translation_mm
+                    && step_deg < self.config.settle_rotation_deg
+                {
+                    still += 1;
+                } else {
+                    still = 0;
+                }
+                // The motion at the push's end if it went on at this interval's rate.
+                let intervals_left = (total - done) as f64 / interval as f64;
+                let end = (t + step_mm * intervals_left, r + step_deg * intervals_left);
+                if still >= self.config.settle_checks && self.within_thresholds(end.0, end.1) {
+                    settled = Some(end);
+                    break;
+                }
             }
         }
         // A settled push reports the motion extrapolated to its end, not the motion so far.
         let (translation_mm, rotation_deg) = settled.unwrap_or_else(|| self.object_motion());
         PushOutcome {
-            ok: translation_mm.is_finite()
-                && rotation_deg.is_finite()
-                && self.within_thresholds(translation_mm, rotation_deg),
+            ok: self.within_thresholds(translation_mm, rotation_deg),
             translation_mm,
             rotation_deg,
             steps: done,
