@@ -23,10 +23,7 @@ fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start
         .iter()
         .map(|c| candidate_record(&object, &hand, part, Style::Wrap, 0, &config, c))
         .collect();
-    let mut validate_config = ValidateConfig::default();
-    // Stopping at the first failed direction changes no verdict, only the time spent on
-    // candidates that fail.
-    validate_config.sim.all_directions = false;
+    let validate_config = ValidateConfig::default();
     let spec = HandSpec::from_model(&hand).expect("hand spec");
     let validator = Validator::new(&object, spec, validate_config).expect("validator");
     validate_records_with(&validator, &mut records).expect("validation");

@@ -197,8 +197,11 @@ pub struct SimConfig {
     /// of `tests/gripper.rs` held half the load along its pads (2 N instead of 4 N).
     pub pgs_iterations: usize,
     /// Simulate all six directions even after one failed (per-direction pass rates in the report
-    /// then count every candidate that reached the simulation). When false, stop at the first
-    /// failed direction as DexGraspBench does: faster, and absent directions are not counted.
+    /// then count every candidate that reached the simulation, and every failed direction is a
+    /// rejection reason). False (the default) stops at the first failed direction, as
+    /// DexGraspBench's `fc_mocap` does: the verdict is the same (a grasp is valid only if every
+    /// direction holds), candidates that fail cost fewer pushes, and directions after the first
+    /// failure are neither recorded nor counted.
     pub all_directions: bool,
 }
 
@@ -224,7 +227,7 @@ impl Default for SimConfig {
             settle_checks: 1,
             settle_translation_mm: 0.2,
             settle_rotation_deg: 0.2,
-            all_directions: true,
+            all_directions: false,
             articulation: Articulation::Impulse,
             servo_time_constant_s: 0.02,
             pgs_iterations: 4,

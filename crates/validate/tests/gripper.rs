@@ -76,7 +76,9 @@ fn the_grasp_moved_ten_centimetres_off_fails_every_direction() {
     // 10 cm off along each axis: no push direction can bring the object back into the hand
     // within the 5 cm threshold.
     let away = Translation3::new(0.10, 0.10, 0.10) * palm;
-    let validator = Validator::new(&object, touching_gripper(), ValidateConfig::default()).unwrap();
+    let mut config = ValidateConfig::default();
+    config.sim.all_directions = true;
+    let validator = Validator::new(&object, touching_gripper(), config).unwrap();
     let v = validator.validate(UPPER, &away, &[0.0; 4]);
     assert!(!v.valid);
     assert_eq!(v.gravity.len(), 6);
@@ -86,6 +88,23 @@ fn the_grasp_moved_ten_centimetres_off_fails_every_direction() {
     }
     assert!(v.contact_fingers.is_empty());
     assert_eq!(v.caption, "Grasp the upper of the box object");
+}
+
+#[test]
+fn by_default_the_gravity_test_stops_at_the_first_failed_direction() {
+    let (object, palm) = scene();
+    let away = Translation3::new(0.10, 0.10, 0.10) * palm;
+    let validator = Validator::new(&object, touching_gripper(), ValidateConfig::default()).unwrap();
+    let v = validator.validate(UPPER, &away, &[0.0; 4]);
+    assert!(!v.valid);
+    // DexGraspBench's order starts with -x: it fails, and nothing after it is simulated.
+    assert_eq!(v.gravity.keys().collect::<Vec<_>>(), ["-x"], "{:?}", v.gravity);
+    assert!(!v.gravity["-x"].ok);
+    assert_eq!(v.reasons, ["gravity_-x"]);
+    // A grasp that holds is still simulated in all six directions.
+    let held = validator.validate(UPPER, &palm, &[0.0; 4]);
+    assert!(held.valid, "{:?}", held.reasons);
+    assert_eq!(held.gravity.len(), 6);
 }
 
 #[test]

@@ -55,30 +55,43 @@ fn output_is_byte_identical_for_one_and_two_threads() {
 
 #[test]
 fn the_report_counts_what_each_record_failed() {
-    let (object, hand, mut records) = scene();
-    let validator = Validator::new(&object, hand, ValidateConfig::default()).unwrap();
-    let report = validate_records_with(&validator, &mut records).unwrap();
-    assert!(records.iter().all(|r| r.object == "box" && r.validation.is_some()));
-    let valid: Vec<bool> = records.iter().map(|r| r.validation.as_ref().unwrap().valid).collect();
-    assert_eq!(valid, [true, false, false, false]);
+    for all_directions in [false, true] {
+        let (object, hand, mut records) = scene();
+        let mut config = ValidateConfig::default();
+        config.sim.all_directions = all_directions;
+        let validator = Validator::new(&object, hand, config).unwrap();
+        let report = validate_records_with(&validator, &mut records).unwrap();
+        assert!(records.iter().all(|r| r.object == "box" && r.validation.is_some()));
+        let valid: Vec<bool> =
+            records.iter().map(|r| r.validation.as_ref().unwrap().valid).collect();
+        assert_eq!(valid, [true, false, false, false]);
 
-    assert_eq!(report.groups.len(), 2, "upper and lower are separate rows");
-    let upper = &report.groups[0];
-    assert_eq!((upper.part.as_str(), upper.candidates, upper.valid), ("upper", 3, 1));
-    assert!((upper.yield_fraction - 1.0 / 3.0).abs() < 1e-12);
-    assert_eq!(upper.rejections["penetration"], 1);
-    for direction in ["-x", "+x", "-y", "+y", "-z", "+z"] {
-        assert_eq!(upper.rejections[&format!("gravity_{direction}")], 1);
-        // Simulated: the valid grasp and the one 10 cm off (the pushed-in one never reached it).
-        assert_eq!(
-            (upper.directions[direction].passed, upper.directions[direction].simulated),
-            (1, 2)
+        assert_eq!(report.groups.len(), 2, "upper and lower are separate rows");
+        let upper = &report.groups[0];
+        assert_eq!((upper.part.as_str(), upper.candidates, upper.valid), ("upper", 3, 1));
+        assert!((upper.yield_fraction - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(upper.rejections["penetration"], 1);
+        for direction in ["-x", "+x", "-y", "+y", "-z", "+z"] {
+            // The grasp 10 cm off fails every direction; without `all_directions` only the
+            // first (-x) is simulated and counted. The valid grasp is simulated in all six;
+            // the pushed-in one never reaches the simulation.
+            let counted = all_directions || direction == "-x";
+            let reason = format!("gravity_{direction}");
+            assert_eq!(upper.rejections.get(&reason).copied(), counted.then_some(1), "{reason}");
+            let simulated = if counted { 2 } else { 1 };
+            assert_eq!(
+                (upper.directions[direction].passed, upper.directions[direction].simulated),
+                (1, simulated),
+                "{direction}, all directions {all_directions}"
+            );
+        }
+        assert_eq!(report.groups[1].rejections["part_alignment"], 1);
+        assert_eq!(report.total.candidates, 4);
+        let table = report.to_string();
+        assert!(
+            table.lines().count() >= 4 && table.contains("rejections:") && table.contains("upper")
         );
     }
-    assert_eq!(report.groups[1].rejections["part_alignment"], 1);
-    assert_eq!(report.total.candidates, 4);
-    let table = report.to_string();
-    assert!(table.lines().count() >= 4 && table.contains("rejections:") && table.contains("upper"));
 }
 
 #[test]

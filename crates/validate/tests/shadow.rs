@@ -25,7 +25,9 @@ fn the_shadow_hand_far_from_the_mug_holds_nothing() {
     let model = HandModel::builtin("shadow_right").unwrap();
     let hand = HandSpec::from_model(&model).unwrap();
     assert_eq!(hand.joint_names.len(), 22);
-    let validator = Validator::new(&object, hand, ValidateConfig::default()).unwrap();
+    let mut config = ValidateConfig::default();
+    config.sim.all_directions = true;
+    let validator = Validator::new(&object, hand, config).unwrap();
     let part = object.part_index("handle").unwrap_or(0);
     let far = Isometry3::translation(0.5, 0.5, 0.5);
     let v = validator.validate(part, &far, model.canonical_joints(Style::Wrap));
