@@ -257,6 +257,17 @@ impl PreparedObject {
         }
     }
 
+    /// Unsigned distance from `p` to part `part`'s surface, m: the distance of
+    /// [`Self::closest_point_on_part`] without the inside test that signs it (one query instead
+    /// of two). An out-of-range `part` gives the distance to the whole surface.
+    pub fn distance_to_part(&self, p: &Point3<f64>, part: usize) -> f64 {
+        let accel = self.accel();
+        match accel.closest_on_part(&self.mesh, p, part) {
+            Some(cp) => cp.signed_distance,
+            None => accel.signed_closest(&self.mesh, p).signed_distance.abs(),
+        }
+    }
+
     /// The part whose surface is closest to `p`, and the unsigned distance to it, m.
     pub fn nearest_part(&self, p: &Point3<f64>) -> (usize, f64) {
         let (part, dist) = self.accel().nearest_face_part(&self.mesh, p);

@@ -38,7 +38,7 @@ impl ObjectGeometry for PreparedObject {
     }
 
     fn distance_to_part(&self, point: &Point3<f64>, part: usize) -> f64 {
-        (point - self.closest_point_on_part(point, part).point).norm()
+        PreparedObject::distance_to_part(self, point, part)
     }
 
     fn convex_pieces(&self) -> Vec<Vec<Point3<f64>>> {
