@@ -186,6 +186,12 @@ pub struct SimConfig {
     pub settle_translation_mm: f64,
     /// Largest rotation over one check interval that counts as at rest, degrees.
     pub settle_rotation_deg: f64,
+    /// A push settles only while the motion extrapolated to its end stays below this fraction
+    /// of [`max_translation_mm`](Self::max_translation_mm) and
+    /// [`max_rotation_deg`](Self::max_rotation_deg) (0.6: 30 mm and 9°); closer to a threshold
+    /// it is simulated to the end. A held object can still slip late: one hammer-handle wrap
+    /// rested at 12° after 0.4 s and turned to 21° by 2 s. In (0, 1].
+    pub settle_margin: f64,
     /// How the finger links are joined and driven in rapier (see `sim.rs`).
     pub articulation: Articulation,
     /// Time constant `T` of the joint servos of [`Articulation::Impulse`], seconds: a free
@@ -227,6 +233,7 @@ impl Default for SimConfig {
             settle_checks: 1,
             settle_translation_mm: 0.2,
             settle_rotation_deg: 0.2,
+            settle_margin: 0.6,
             all_directions: false,
             articulation: Articulation::Impulse,
             servo_time_constant_s: 0.02,
@@ -297,6 +304,13 @@ impl ValidateConfig {
                 });
             }
         }
+        let margin = self.sim.settle_margin;
+        if !(margin > 0.0 && margin <= 1.0) {
+            return Err(crate::ValidateError::Config {
+                field: "sim.settle_margin".to_owned(),
+                message: format!("must be in (0, 1], got {margin}"),
+            });
+        }
         let counts = [
             ("q1.pyramid_edges", self.q1.pyramid_edges, 3),
             ("sim.solver_iterations", self.sim.solver_iterations, 1),
@@ -314,5 +328,36 @@ impl ValidateConfig {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rejected_field(config: &ValidateConfig) -> Option<String> {
+        match config.check() {
+            Err(crate::ValidateError::Config { field, .. }) => Some(field),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn the_defaults_pass_and_unusable_values_name_their_field() {
+        assert!(ValidateConfig::default().check().is_ok());
+        for margin in [0.0, -0.5, 1.5, f64::NAN] {
+            let mut config = ValidateConfig::default();
+            config.sim.settle_margin = margin;
+            assert_eq!(rejected_field(&config).as_deref(), Some("sim.settle_margin"), "{margin}");
+        }
+        let mut whole = ValidateConfig::default();
+        whole.sim.settle_margin = 1.0;
+        assert!(whole.check().is_ok());
+        let mut config = ValidateConfig::default();
+        config.sim.dt = f64::INFINITY;
+        assert_eq!(rejected_field(&config).as_deref(), Some("sim.dt"));
+        let mut config = ValidateConfig::default();
+        config.sim.check_every_steps = 0;
+        assert_eq!(rejected_field(&config).as_deref(), Some("sim.check_every_steps"));
     }
 }

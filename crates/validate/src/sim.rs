@@ -430,7 +430,10 @@ impl World {
                 // The motion at the push's end if it went on at this interval's rate.
                 let intervals_left = (total - done) as f64 / interval as f64;
                 let end = (t + step_mm * intervals_left, r + step_deg * intervals_left);
-                if still >= self.config.settle_checks && self.within_thresholds(end.0, end.1) {
+                let margin = self.config.settle_margin;
+                let far_from_thresholds = end.0 < margin * self.config.max_translation_mm
+                    && end.1 < margin * self.config.max_rotation_deg;
+                if still >= self.config.settle_checks && far_from_thresholds {
                     settled = Some(end);
                     break;
                 }
@@ -606,6 +609,27 @@ mod tests {
             }
         }
         assert!(early >= 3, "{early} of 6 pushes settled early");
+    }
+
+    /// A push whose extrapolated motion ends near a threshold is simulated to its end, however
+    /// still the object is: with a 4 mm translation limit the gripper's pushes (2.5–2.9 mm at
+    /// 2 s) are past 60 % of it and none stops early; with the whole limit as margin some do.
+    #[test]
+    fn a_push_near_a_threshold_does_not_settle_early() {
+        use crate::object::ObjectGeometry;
+        let (object, hand, palm) = crate::fixtures::holding_scene();
+        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
+        let pushes = |config: &SimConfig| {
+            let mut world = World::new(&hand, &sim_object, &palm, &[-0.2; 4], config);
+            world.close(&[0.0; 4], &[0.2; 4]);
+            DIRECTIONS.map(|(_, dir)| world.clone().push(Vector3::from(dir)))
+        };
+        let tight = SimConfig { max_translation_mm: 4.0, ..SimConfig::default() };
+        let total = (tight.push_duration_s / tight.dt).round() as usize;
+        let near = pushes(&tight);
+        assert!(near.iter().all(|p| p.steps == total), "{near:?}");
+        let loose = pushes(&SimConfig { settle_margin: 1.0, ..tight });
+        assert!(loose.iter().any(|p| p.steps < total), "{loose:?}");
     }
 
     /// An object the closing already carried out of bounds fails every push before its first
