@@ -23,6 +23,19 @@ pub(crate) struct LinkProximity {
     pub other_distance: f64,
 }
 
+impl LinkProximity {
+    /// What a link with no sample within `near` of the object measures.
+    fn nothing_within(near: f64) -> Self {
+        Self {
+            depth: 0.0,
+            distance: f64::INFINITY,
+            contact: None,
+            target_distance: near,
+            other_distance: near,
+        }
+    }
+}
+
 /// Measures one link whose samples are `shapes`, at pose `link_in_object`. Distances beyond
 /// `near` (metres) are not resolved: a shape whose bounding sphere is farther is skipped, since
 /// the 1-Lipschitz signed distance cannot drop below `sdf(centre) − radius` inside it.
@@ -40,13 +53,7 @@ pub(crate) fn measure_link(
     link_in_object: &Isometry3<f64>,
     near: f64,
 ) -> LinkProximity {
-    let mut result = LinkProximity {
-        depth: 0.0,
-        distance: f64::INFINITY,
-        contact: None,
-        target_distance: near,
-        other_distance: near,
-    };
+    let mut result = LinkProximity::nothing_within(near);
     let mut closest: Option<SurfaceHit> = None;
     for shape in shapes {
         let shape_in_object = link_in_object * shape.shape_in_link;
@@ -174,13 +181,7 @@ mod tests {
         link_in_object: &Isometry3<f64>,
         near: f64,
     ) -> LinkProximity {
-        let mut result = LinkProximity {
-            depth: 0.0,
-            distance: f64::INFINITY,
-            contact: None,
-            target_distance: near,
-            other_distance: near,
-        };
+        let mut result = LinkProximity::nothing_within(near);
         let mut closest_point = None;
         for shape in shapes {
             let shape_in_object = link_in_object * shape.shape_in_link;
