@@ -180,9 +180,16 @@ pub async fn grasp_page_json(
         if layout == JsonLayout::Array && page.count > 0 {
             out.push(',');
         }
+        let before = out.len();
         write_api_json(out, id, row.try_get(1)?, row.try_get(2)?, row.try_get::<&str, _>(3)?);
         if layout == JsonLayout::Lines {
             out.push('\n');
+        }
+        if page.count == 0 {
+            // Room for the rest of the page at the first grasp's size (plus a little), so a page
+            // of large records is not copied again at every doubling of the buffer.
+            let rest = usize::try_from(limit - 1).unwrap_or(0);
+            out.reserve(rest.saturating_mul((out.len() - before) * 9 / 8 + 1));
         }
         page.count += 1;
         page.last_id = Some(id);
