@@ -533,15 +533,28 @@ mod tests {
         }
     }
 
-    /// Largest load (of 0.5, 1, 2, …, 32 N) along the pads that the two-pad gripper of
-    /// [`crate::fixtures::holding_scene`] holds within 5 mm for 0.5 s after closing from 0.2 rad
+    /// The two-pad gripper of [`crate::fixtures::holding_scene`] closed on its box: from 0.2 rad
     /// open to a squeeze 0.2 rad past the touching pose.
-    fn gripper_holding_load(config: &SimConfig) -> f64 {
+    fn closed_gripper(config: &SimConfig) -> World {
         use crate::object::ObjectGeometry;
         let (object, hand, palm) = crate::fixtures::holding_scene();
         let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
         let mut world = World::new(&hand, &sim_object, &palm, &[-0.2; 4], config);
         world.close(&[0.0; 4], &[0.2; 4]);
+        world
+    }
+
+    /// The six pushes of the closed gripper's box, in [`DIRECTIONS`] order.
+    fn gripper_pushes(config: &SimConfig) -> [PushOutcome; 6] {
+        let world = closed_gripper(config);
+        DIRECTIONS.map(|(_, dir)| world.clone().push(Vector3::from(dir)))
+    }
+
+    /// Largest load (of 0.5, 1, 2, …, 32 N) along the pads that the two-pad gripper of
+    /// [`crate::fixtures::holding_scene`] holds within 5 mm for 0.5 s after closing from 0.2 rad
+    /// open to a squeeze 0.2 rad past the touching pose.
+    fn gripper_holding_load(config: &SimConfig) -> f64 {
+        let world = closed_gripper(config);
         let mut held = 0.0;
         for load in [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0] {
             let mut w = world.clone();
@@ -577,20 +590,14 @@ mod tests {
     /// nearly its final motion (extrapolated); a push that keeps creeping runs its duration.
     #[test]
     fn a_settled_push_stops_early_with_the_full_push_verdict() {
-        use crate::object::ObjectGeometry;
-        let (object, hand, palm) = crate::fixtures::holding_scene();
-        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
         let settling = SimConfig::default();
         assert!(settling.settle_checks > 0, "settling is on by default");
         let full = SimConfig { settle_checks: 0, ..settling.clone() };
-        let pushes = |config: &SimConfig| {
-            let mut world = World::new(&hand, &sim_object, &palm, &[-0.2; 4], config);
-            world.close(&[0.0; 4], &[0.2; 4]);
-            DIRECTIONS.map(|(_, dir)| world.clone().push(Vector3::from(dir)))
-        };
         let total = (full.push_duration_s / full.dt).round() as usize;
         let mut early = 0;
-        for (i, (a, b)) in pushes(&settling).iter().zip(pushes(&full).iter()).enumerate() {
+        for (i, (a, b)) in
+            gripper_pushes(&settling).iter().zip(gripper_pushes(&full).iter()).enumerate()
+        {
             let name = DIRECTIONS[i].0;
             assert!(a.ok && b.ok, "{name}: the gripper holds the box: {a:?}, full {b:?}");
             assert_eq!(b.steps, total, "{name}: the full push runs its duration");
@@ -616,19 +623,11 @@ mod tests {
     /// 2 s) are past 60 % of it and none stops early; with the whole limit as margin some do.
     #[test]
     fn a_push_near_a_threshold_does_not_settle_early() {
-        use crate::object::ObjectGeometry;
-        let (object, hand, palm) = crate::fixtures::holding_scene();
-        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
-        let pushes = |config: &SimConfig| {
-            let mut world = World::new(&hand, &sim_object, &palm, &[-0.2; 4], config);
-            world.close(&[0.0; 4], &[0.2; 4]);
-            DIRECTIONS.map(|(_, dir)| world.clone().push(Vector3::from(dir)))
-        };
         let tight = SimConfig { max_translation_mm: 4.0, ..SimConfig::default() };
         let total = (tight.push_duration_s / tight.dt).round() as usize;
-        let near = pushes(&tight);
+        let near = gripper_pushes(&tight);
         assert!(near.iter().all(|p| p.steps == total), "{near:?}");
-        let loose = pushes(&SimConfig { settle_margin: 1.0, ..tight });
+        let loose = gripper_pushes(&SimConfig { settle_margin: 1.0, ..tight });
         assert!(loose.iter().any(|p| p.steps < total), "{loose:?}");
     }
 
@@ -636,11 +635,7 @@ mod tests {
     /// step, reporting where it is.
     #[test]
     fn an_object_out_of_bounds_after_closing_fails_without_a_step() {
-        use crate::object::ObjectGeometry;
-        let (object, hand, palm) = crate::fixtures::holding_scene();
-        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
-        let mut world = World::new(&hand, &sim_object, &palm, &[-0.2; 4], &SimConfig::default());
-        world.close(&[0.0; 4], &[0.2; 4]);
+        let world = closed_gripper(&SimConfig::default());
         let mut moved = world.clone();
         let body = moved.object;
         moved.bodies[body].set_translation(Vector3::new(0.0, 0.06, 0.0), true);

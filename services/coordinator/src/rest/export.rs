@@ -77,8 +77,8 @@ async fn read_chunk(
     after: Option<i64>,
     chunk: u32,
 ) -> Result<(String, JsonPage), dexgrasp_store::StoreError> {
-    // About 600 bytes per grasp line; the string grows if records are larger.
-    let mut text = String::with_capacity(chunk as usize * 640);
+    // `grasp_page_json` sizes the text for the chunk from its first grasp.
+    let mut text = String::new();
     let page =
         read::grasp_page_json(pool, filter, after, chunk, false, JsonLayout::Lines, &mut text)
             .await?;
