@@ -1,8 +1,8 @@
-//! Synthesis followed by physical validation on a bundled example: a grasp the validator accepts
-//! holds the object when its gravity test is run again from scratch (a new world, closing from
-//! the pregrasp, then each push), not from the validator's clone of the closed world.
+//! Synthesis followed by physical validation on the bundled examples: a grasp the validator
+//! accepts holds the object when its gravity test is run again from scratch (a new world, closing
+//! from the pregrasp, then each push), not from the validator's clone of the closed world.
 
-use dexgrasp_format::GraspRecord;
+use dexgrasp_format::{GraspRecord, GravityResult};
 use dexgrasp_hand::{HandModel, Style};
 use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig};
 use dexgrasp_synth::{candidate_record, synthesize, SynthConfig};
@@ -10,37 +10,85 @@ use dexgrasp_validate::{
     record_pose, sim::DIRECTIONS, validate_records_with, HandSpec, ValidateConfig, Validator,
 };
 
-#[test]
-fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start() {
+/// Synthesizes the default wraps `indices` (seed 0) on `part` of the example `name`, validates
+/// them with the default configuration, and re-simulates the first accepted one from scratch in
+/// every direction with `resim` (the default configuration, or a variant of its simulation):
+/// returns the recorded and the fresh results per direction.
+fn accepted_wrap_resimulated(
+    name: &str,
+    mesh: dexgrasp_mesh::RawMesh,
+    part_name: &str,
+    indices: std::ops::Range<u64>,
+    resim: &ValidateConfig,
+) -> Vec<(&'static str, GravityResult, GravityResult)> {
     let hand = HandModel::builtin("shadow_right").expect("built-in hand");
-    let loaded = LoadedObject::in_memory("hammer", examples::hammer());
-    let object = prepare(loaded, &PrepareConfig::default()).expect("the example hammer prepares");
-    let part = object.part_index("handle").expect("the hammer has a handle");
+    let loaded = LoadedObject::in_memory(name, mesh);
+    let object = prepare(loaded, &PrepareConfig::default()).expect("the example prepares");
+    let part = object.part_index(part_name).expect("the example has the part");
     let config = SynthConfig::default();
     let candidates =
-        synthesize(&object, &hand, part, Style::Wrap, 0..32, 0, &config).expect("synthesis");
+        synthesize(&object, &hand, part, Style::Wrap, indices, 0, &config).expect("synthesis");
     let mut records: Vec<GraspRecord> = candidates
         .iter()
         .map(|c| candidate_record(&object, &hand, part, Style::Wrap, 0, &config, c))
         .collect();
-    let validate_config = ValidateConfig::default();
     let spec = HandSpec::from_model(&hand).expect("hand spec");
-    let validator = Validator::new(&object, spec, validate_config).expect("validator");
+    let validator =
+        Validator::new(&object, spec.clone(), ValidateConfig::default()).expect("validator");
     validate_records_with(&validator, &mut records).expect("validation");
     let accepted = records
         .iter()
         .find(|r| r.validation.as_ref().is_some_and(|v| v.valid))
-        .expect("at least one of 32 default hammer-handle wraps is accepted (5 of 32 measured)");
+        .unwrap_or_else(|| panic!("no accepted {name} {part_name} wrap"));
     let recorded = &accepted.validation.as_ref().expect("validated").gravity;
-    let (palm, joints) = record_pose(validator.hand(), accepted).expect("pose");
-    for (direction, _) in DIRECTIONS {
-        let fresh = validator
-            .resimulate(part, &palm, &joints, direction)
-            .expect("the simulation is enabled and the direction known");
-        assert!(
-            fresh.ok && fresh.translation_mm < 50.0 && fresh.rotation_deg < 15.0,
-            "{direction}: {fresh:?}"
-        );
-        assert_eq!(Some(&fresh), recorded.get(direction), "{direction}: fresh vs recorded");
+    let resimulator = Validator::new(&object, spec, resim.clone()).expect("validator");
+    let (palm, joints) = record_pose(resimulator.hand(), accepted).expect("pose");
+    DIRECTIONS
+        .iter()
+        .map(|(direction, _)| {
+            let fresh = resimulator
+                .resimulate(part, &palm, &joints, direction)
+                .expect("the simulation is enabled and the direction known");
+            let recorded = recorded.get(*direction).expect("every direction recorded").clone();
+            (*direction, recorded, fresh)
+        })
+        .collect()
+}
+
+fn assert_holds(direction: &str, fresh: &GravityResult) {
+    assert!(
+        fresh.ok && fresh.translation_mm < 50.0 && fresh.rotation_deg < 15.0,
+        "{direction}: {fresh:?}"
+    );
+}
+
+#[test]
+fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start() {
+    // 5 of the first 32 default wraps are accepted (measured).
+    let results = accepted_wrap_resimulated(
+        "hammer",
+        examples::hammer(),
+        "handle",
+        0..32,
+        &ValidateConfig::default(),
+    );
+    for (direction, recorded, fresh) in results {
+        assert_holds(direction, &fresh);
+        assert_eq!(fresh, recorded, "{direction}: fresh vs recorded");
+    }
+}
+
+#[test]
+fn an_accepted_mug_body_wrap_holds_for_the_full_push_in_all_six_directions_from_a_fresh_start() {
+    // One of the first 400 default mug-body wraps is accepted (index 263, measured with
+    // `cargo run -p dexgrasp-synth --example tune -- mug body wrap 400`). It is re-simulated with
+    // every push run for its whole 2 s (no settled stop), the protocol's own check.
+    let mut full = ValidateConfig::default();
+    full.sim.settle_checks = 0;
+    full.sim.all_directions = true;
+    let results = accepted_wrap_resimulated("mug", examples::mug(), "body", 256..272, &full);
+    for (direction, recorded, fresh) in results {
+        assert_holds(direction, &fresh);
+        assert!(recorded.ok, "{direction}: {recorded:?}");
     }
 }
