@@ -213,3 +213,122 @@ async fn migrations_are_idempotent() {
     assert_eq!(tables, 9);
     db.drop_database().await.expect("drop");
 }
+
+/// A filtered grasp page whose filter values are common is read in id order from an index,
+/// never by collecting every matching row and sorting them: a keyset page must cost the page,
+/// not the selection. Checked on the generic plans the read pool uses, for each filter the API
+/// offers and their combinations, on 50 000 grasps of 4 objects whose finger sets are as common
+/// as real ones (the case a GIN index on `contact_fingers` got wrong, see migration 0007).
+#[tokio::test]
+async fn every_filtered_page_is_read_in_id_order() {
+    use dexgrasp_store::read::{grasp_page_sql, GraspFilter};
+    let db = TestDatabase::create(2).await.expect("test database");
+    let objects: Vec<uuid::Uuid> = (0..4).map(|_| uuid::Uuid::new_v4()).collect();
+    let batch = uuid::Uuid::new_v4();
+    sqlx::query(
+        "INSERT INTO grasps (object_id, batch_id, category, part, style, q1, pen_mm, spen_mm, \
+                             contact_fingers, seed, init_index, valid, record) \
+         SELECT ($1::uuid[])[g % 4 + 1], $2, (ARRAY['mug','bottle','knife','bowl'])[g % 4 + 1], \
+                (ARRAY['body','handle'])[g / 4 % 2 + 1], \
+                CASE WHEN g / 8 % 2 = 0 THEN 'wrap' ELSE 'pinch' END, \
+                (g % 100) / 1000.0, (g % 50) / 10.0, 0.0, \
+                CASE WHEN g / 8 % 2 = 0 THEN ARRAY['thumb','index','middle','ring','little','palm'] \
+                     WHEN g % 7 = 0 THEN ARRAY['thumb','index','little'] \
+                     ELSE ARRAY['thumb','index','middle'] END, \
+                1, g, g % 3 > 0, '{}' \
+         FROM generate_series(0, 49999) AS g",
+    )
+    .bind(&objects)
+    .bind(batch)
+    .execute(db.pool())
+    .await
+    .expect("insert grasps");
+    sqlx::query("ANALYZE grasps").execute(db.pool()).await.expect("analyze");
+
+    let fingers = |f: &[&str]| f.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let cases = [
+        GraspFilter { fingers: fingers(&["thumb"]), ..GraspFilter::default() },
+        GraspFilter { fingers: fingers(&["little"]), ..GraspFilter::default() },
+        GraspFilter {
+            category: Some("mug".into()),
+            fingers: fingers(&["thumb", "index"]),
+            ..GraspFilter::default()
+        },
+        GraspFilter {
+            part: Some("handle".into()),
+            style: Some("pinch".into()),
+            fingers: fingers(&["middle"]),
+            min_q1: Some(0.05),
+            ..GraspFilter::default()
+        },
+        GraspFilter {
+            category: Some("bowl".into()),
+            style: Some("wrap".into()),
+            min_q1: Some(0.05),
+            max_pen_mm: Some(2.0),
+            ..GraspFilter::default()
+        },
+        GraspFilter { batch_id: Some(batch), valid: Some(true), ..GraspFilter::default() },
+        GraspFilter {
+            object_id: Some(objects[1]),
+            fingers: fingers(&["thumb", "index", "little"]),
+            ..GraspFilter::default()
+        },
+        GraspFilter {
+            object_id: Some(objects[2]),
+            batch_id: Some(batch),
+            category: Some("knife".into()),
+            part: Some("body".into()),
+            style: Some("wrap".into()),
+            fingers: fingers(&["ring"]),
+            min_q1: Some(0.01),
+            max_pen_mm: Some(4.0),
+            valid: Some(true),
+        },
+    ];
+    let mut conn = db.pool().acquire().await.expect("connection");
+    sqlx::query("SET plan_cache_mode = force_generic_plan")
+        .execute(&mut *conn)
+        .await
+        .expect("generic plans");
+    for (k, filter) in cases.iter().enumerate() {
+        for after in [None, Some(20_000)] {
+            // The values in the order `grasp_page_sql` binds them.
+            let quote = |s: &str| format!("'{s}'");
+            let mut args: Vec<String> = Vec::new();
+            args.extend(filter.object_id.map(|o| quote(&o.to_string())));
+            args.extend(filter.batch_id.map(|b| quote(&b.to_string())));
+            args.extend(filter.category.as_deref().map(quote));
+            args.extend(filter.part.as_deref().map(quote));
+            args.extend(filter.style.as_deref().map(quote));
+            if !filter.fingers.is_empty() {
+                args.push(quote(&format!("{{{}}}", filter.fingers.join(","))));
+            }
+            args.extend(filter.min_q1.map(|q| q.to_string()));
+            args.extend(filter.max_pen_mm.map(|p| p.to_string()));
+            args.extend(filter.valid.map(|v| v.to_string()));
+            args.extend(after.map(|a: i64| a.to_string()));
+            args.push("100".into());
+            let name = format!("page_{k}_{}", after.is_some());
+            let sql = grasp_page_sql(filter, after);
+            sqlx::query(&format!("PREPARE {name} AS {sql}"))
+                .execute(&mut *conn)
+                .await
+                .expect("prepare");
+            let plan: serde_json::Value = sqlx::query_scalar(&format!(
+                "EXPLAIN (FORMAT JSON) EXECUTE {name}({})",
+                args.join(", ")
+            ))
+            .fetch_one(&mut *conn)
+            .await
+            .expect("explain");
+            let text = plan.to_string();
+            for node in ["\"Sort\"", "\"Bitmap Heap Scan\"", "\"Seq Scan\""] {
+                assert!(!text.contains(node), "{filter:?} after {after:?}: {node} in {plan:#}");
+            }
+            assert!(text.contains("Index Scan"), "{filter:?}: {plan:#}");
+        }
+    }
+    drop(conn);
+    db.drop_database().await.expect("drop");
+}

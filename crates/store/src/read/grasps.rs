@@ -145,6 +145,13 @@ pub async fn grasp_page(
     rows.iter().map(row_of).collect()
 }
 
+/// The SQL text of a page's query (placeholders `$1`, `$2`, … bound in filter order: object,
+/// batch, category, part, style, fingers, min Q1, max penetration, valid, then `after` and the
+/// limit), for inspecting its plan.
+pub fn grasp_page_sql(filter: &GraspFilter, after: Option<i64>) -> String {
+    page_query(filter, after, 1).into_sql()
+}
+
 /// `SELECT id, object_id, batch_id, record` (in that order) of the page.
 fn page_query(filter: &GraspFilter, after: Option<i64>, limit: i64) -> QueryBuilder<'_, Postgres> {
     let mut query = QueryBuilder::<Postgres>::new(

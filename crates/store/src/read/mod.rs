@@ -15,7 +15,8 @@ pub use batches::{
     batch_page, batch_progress, BatchFailure, BatchKey, BatchProgress, BatchSummary,
 };
 pub use grasps::{
-    grasp_by_id, grasp_page, grasp_page_json, GraspFilter, GraspRow, JsonLayout, JsonPage,
+    grasp_by_id, grasp_page, grasp_page_json, grasp_page_sql, GraspFilter, GraspRow, JsonLayout,
+    JsonPage,
 };
 pub use objects::{object_page, ObjectFilter, ObjectSummary};
 pub use schema::pending_migrations;
