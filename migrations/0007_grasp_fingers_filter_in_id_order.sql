@@ -1,4 +1,5 @@
--- Contact-finger filters are tested on the id-ordered scans, not answered by a GIN index.
+-- Contact-finger filters are tested on the id-ordered scans, not answered by a GIN index; the
+-- object filter gets an id-ordered index of its own.
 --
 -- Grasp pages are keyset pages in id order (`… AND id > cursor ORDER BY id LIMIT n`), read on
 -- a pool that plans generically (`dexgrasp_store::connect_reads`). A generic plan cannot see
@@ -15,3 +16,8 @@
 -- Ingestion: the store's benchmark (`grasp_ingest`, 5 000 validated records per completion)
 -- showed no difference beyond its noise with or without the index.
 DROP INDEX IF EXISTS grasps_fingers_idx;
+
+-- The read pool plans without sorts (`dexgrasp_store::connect_reads`), so an object's grasps
+-- are paged from this index in id order rather than collected through the candidate key and
+-- sorted (or, without it, found by walking the whole table in id order).
+CREATE INDEX grasps_object_idx ON grasps (object_id, id);

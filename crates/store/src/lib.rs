@@ -68,11 +68,25 @@ pub async fn connect(database_url: &str, max_connections: u32) -> Result<PgPool,
 /// it. On a filtered page of 100 grasps planning took as long as executing (0.15 ms each); with
 /// generic plans `GET /v1/grasps` went from 3 000 to 3 650 requests/s on a 2-core host
 /// (`tests/tests/api_load.rs`, 1 M grasps, 64 clients).
+///
+/// The sessions also plan without bitmap scans and sorts (`enable_bitmapscan`, `enable_sort`
+/// off: PostgreSQL still uses them where no other plan exists). A generic plan cannot see the
+/// filter values, multiplies the selectivities of the filters as if independent, and, expecting
+/// fewer matches than a page, collected every row of an indexed prefix (a category and style)
+/// with a bitmap scan and sorted them for the page; the grasps matched far more often than that
+/// (a finger, a Q1 floor), so such a page read a whole category. Without those two plans every
+/// keyset page walks an id-ordered index and stops when the page is full
+/// (`crates/store/tests/postgres.rs::every_filtered_page_is_read_in_id_order`).
 pub async fn connect_reads(database_url: &str, max_connections: u32) -> Result<PgPool, StoreError> {
     connect_with(
         database_url,
         max_connections,
-        &[("random_page_cost", RANDOM_PAGE_COST), ("plan_cache_mode", "force_generic_plan")],
+        &[
+            ("random_page_cost", RANDOM_PAGE_COST),
+            ("plan_cache_mode", "force_generic_plan"),
+            ("enable_bitmapscan", "off"),
+            ("enable_sort", "off"),
+        ],
     )
     .await
 }

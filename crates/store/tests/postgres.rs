@@ -214,11 +214,12 @@ async fn migrations_are_idempotent() {
     db.drop_database().await.expect("drop");
 }
 
-/// A filtered grasp page whose filter values are common is read in id order from an index,
-/// never by collecting every matching row and sorting them: a keyset page must cost the page,
-/// not the selection. Checked on the generic plans the read pool uses, for each filter the API
-/// offers and their combinations, on 50 000 grasps of 4 objects whose finger sets are as common
-/// as real ones (the case a GIN index on `contact_fingers` got wrong, see migration 0007).
+/// Every filtered grasp page is read in id order from an index, never by collecting every
+/// matching row and sorting them: a keyset page must cost the page, not the selection. Checked on the generic plans the read pool uses, for each filter the API
+/// offers and their combinations, on 50 000 grasps whose finger sets are as common as real ones
+/// (the case a GIN index on `contact_fingers` got wrong, see migration 0007) and whose columns
+/// are correlated as real ones are (an object has one category), which misleads the estimates of
+/// combined filters.
 #[tokio::test]
 async fn every_filtered_page_is_read_in_id_order() {
     use dexgrasp_store::read::{grasp_page_sql, GraspFilter};
@@ -286,11 +287,9 @@ async fn every_filtered_page_is_read_in_id_order() {
             valid: Some(true),
         },
     ];
-    let mut conn = db.pool().acquire().await.expect("connection");
-    sqlx::query("SET plan_cache_mode = force_generic_plan")
-        .execute(&mut *conn)
-        .await
-        .expect("generic plans");
+    // A session of the read pool, with its planner settings.
+    let reads = dexgrasp_store::connect_reads(db.url(), 1).await.expect("read pool");
+    let mut conn = reads.acquire().await.expect("connection");
     for (k, filter) in cases.iter().enumerate() {
         for after in [None, Some(20_000)] {
             // The values in the order `grasp_page_sql` binds them.
@@ -330,5 +329,6 @@ async fn every_filtered_page_is_read_in_id_order() {
         }
     }
     drop(conn);
+    reads.close().await;
     db.drop_database().await.expect("drop");
 }
