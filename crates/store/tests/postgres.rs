@@ -71,8 +71,45 @@ async fn grasp_columns_mirror_the_record() {
         .expect("count");
     assert_eq!(total, 6);
     json_pages_equal_the_rows(&db, 6).await;
+    totals_match_the_rows(&db).await;
+    // Migration 0008's backfill builds the same totals from the rows.
+    let migration = include_str!("../../../migrations/0008_grasp_totals.sql");
+    let backfill = &migration[migration.find("INSERT INTO grasp_totals").expect("backfill")..];
+    sqlx::query("DELETE FROM grasp_totals").execute(db.pool()).await.expect("clear");
+    sqlx::query(backfill).execute(db.pool()).await.expect("backfill");
+    totals_match_the_rows(&db).await;
     drop(store);
     db.drop_database().await.expect("drop");
+}
+
+/// The running totals (`grasp_totals`) hold, per object, part and style, the count of the
+/// stored grasps and the count and sum of each metric they have, and nothing else.
+async fn totals_match_the_rows(db: &TestDatabase) {
+    let totals: i64 = sqlx::query_scalar("SELECT count(*) FROM grasp_totals")
+        .fetch_one(db.pool())
+        .await
+        .expect("totals");
+    assert!(totals > 0, "grasps were stored, so totals were kept");
+    let mismatches: Vec<String> = sqlx::query_scalar(
+        "WITH a AS (SELECT object_id, part, style, count(*) AS n, \
+                           count(pen_mm) AS pen_n, coalesce(sum(pen_mm), 0) AS pen_sum, \
+                           count(spen_mm) AS spen_n, coalesce(sum(spen_mm), 0) AS spen_sum, \
+                           count(q1) AS q1_n, coalesce(sum(q1), 0) AS q1_sum \
+                    FROM grasps GROUP BY object_id, part, style) \
+         SELECT format('%s %s: rows %s', coalesce(a.part, t.part), coalesce(a.style, t.style), \
+                       row(a.n, a.pen_n, a.pen_sum, a.spen_n, a.spen_sum, a.q1_n, a.q1_sum)::text) \
+                || format(' totals %s', row(t.grasps, t.pen_n, t.pen_sum, t.spen_n, t.spen_sum, \
+                                            t.q1_n, t.q1_sum)::text) \
+         FROM a FULL JOIN grasp_totals t USING (object_id, part, style) \
+         WHERE a.n IS DISTINCT FROM t.grasps OR a.pen_n IS DISTINCT FROM t.pen_n \
+            OR a.spen_n IS DISTINCT FROM t.spen_n OR a.q1_n IS DISTINCT FROM t.q1_n \
+            OR NOT abs(a.pen_sum - t.pen_sum) < 1e-9 OR NOT abs(a.spen_sum - t.spen_sum) < 1e-9 \
+            OR NOT abs(a.q1_sum - t.q1_sum) < 1e-9",
+    )
+    .fetch_all(db.pool())
+    .await
+    .expect("compare");
+    assert!(mismatches.is_empty(), "{mismatches:#?}");
 }
 
 /// Pages written as text straight from the result rows (`read::grasp_page_json`, both layouts)

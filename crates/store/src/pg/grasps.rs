@@ -7,10 +7,12 @@
 //! the savepoint is rolled back and the rows go through the general path, one
 //! `INSERT … SELECT FROM UNNEST(arrays) … ON CONFLICT DO NOTHING`. Either way the grasps commit
 //! with the rest of the completion. The record is stored as the text serde_json wrote
-//! (migration 0003): no server-side JSON parse.
+//! (migration 0003): no server-side JSON parse. The same transaction adds the inserted rows to
+//! the per object, part and style running totals the dataset table reads (`grasp_totals`,
+//! migration 0008).
 
 use dexgrasp_format::GraspRecord;
-use sqlx::PgConnection;
+use sqlx::{PgConnection, Row as _};
 use uuid::Uuid;
 
 use crate::{JobId, StoreError};
@@ -106,18 +108,116 @@ pub(super) async fn insert_grasps(
 
     sqlx::query("SAVEPOINT grasp_copy").execute(&mut *conn).await?;
     let data = copy_data(object_id, batch_id, job_id, &rows)?;
-    match copy_in(conn, &data).await {
+    let mut totals = Totals::default();
+    let inserted = match copy_in(conn, &data).await {
         Ok(n) => {
             sqlx::query("RELEASE SAVEPOINT grasp_copy").execute(&mut *conn).await?;
-            Ok(n)
+            for row in &rows {
+                totals.add(row.part, row.style, row.q1, row.pen_mm, row.spen_mm);
+            }
+            n
         }
         Err(sqlx::Error::Database(e)) if e.code().as_deref() == Some(UNIQUE_VIOLATION) => {
             sqlx::query("ROLLBACK TO SAVEPOINT grasp_copy").execute(&mut *conn).await?;
             sqlx::query("RELEASE SAVEPOINT grasp_copy").execute(&mut *conn).await?;
-            insert_skipping_existing(conn, object_id, batch_id, job_id, &rows).await
+            insert_skipping_existing(conn, object_id, batch_id, job_id, &rows, &mut totals).await?
         }
-        Err(e) => Err(e.into()),
+        Err(e) => return Err(e.into()),
+    };
+    add_totals(conn, object_id, batch_id, &totals).await?;
+    Ok(inserted)
+}
+
+/// Count and metric sums of one part and style's inserted grasps.
+#[derive(Debug, Default)]
+struct Sums {
+    grasps: i64,
+    pen_n: i64,
+    pen_sum: f64,
+    spen_n: i64,
+    spen_sum: f64,
+    q1_n: i64,
+    q1_sum: f64,
+}
+
+/// The inserted grasps' [`Sums`] by (part, style), in the order first seen and summed in row
+/// order (a completion holds one or a few part/style pairs, so a list is searched).
+#[derive(Debug, Default)]
+struct Totals(Vec<((String, String), Sums)>);
+
+impl Totals {
+    fn add(
+        &mut self,
+        part: &str,
+        style: &str,
+        q1: Option<f64>,
+        pen: Option<f64>,
+        spen: Option<f64>,
+    ) {
+        let at = match self.0.iter().position(|((p, s), _)| p == part && s == style) {
+            Some(at) => at,
+            None => {
+                self.0.push(((part.to_owned(), style.to_owned()), Sums::default()));
+                self.0.len() - 1
+            }
+        };
+        let sums = &mut self.0[at].1;
+        sums.grasps += 1;
+        for (value, n, sum) in [
+            (pen, &mut sums.pen_n, &mut sums.pen_sum),
+            (spen, &mut sums.spen_n, &mut sums.spen_sum),
+            (q1, &mut sums.q1_n, &mut sums.q1_sum),
+        ] {
+            if let Some(v) = value {
+                *n += 1;
+                *sum += v;
+            }
+        }
     }
+}
+
+/// Adds `totals` to the object's running totals (a completion commits once, so adding is exact).
+async fn add_totals(
+    conn: &mut PgConnection,
+    object_id: Uuid,
+    batch_id: Uuid,
+    totals: &Totals,
+) -> Result<(), StoreError> {
+    if totals.0.is_empty() {
+        return Ok(());
+    }
+    let (keys, sums): (Vec<_>, Vec<_>) = totals.0.iter().map(|(k, s)| (k, s)).unzip();
+    let column = |f: fn(&Sums) -> i64| sums.iter().map(|s| f(s)).collect::<Vec<i64>>();
+    let float = |f: fn(&Sums) -> f64| sums.iter().map(|s| f(s)).collect::<Vec<f64>>();
+    sqlx::query(
+        "INSERT INTO grasp_totals (object_id, batch_id, part, style, grasps, pen_n, pen_sum, \
+                                   spen_n, spen_sum, q1_n, q1_sum) \
+         SELECT $1, $2, t.* FROM UNNEST($3::text[], $4::text[], $5::int8[], $6::int8[], \
+                                        $7::float8[], $8::int8[], $9::float8[], $10::int8[], \
+                                        $11::float8[]) AS t \
+         ON CONFLICT (object_id, part, style) DO UPDATE SET \
+           grasps = grasp_totals.grasps + EXCLUDED.grasps, \
+           pen_n = grasp_totals.pen_n + EXCLUDED.pen_n, \
+           pen_sum = grasp_totals.pen_sum + EXCLUDED.pen_sum, \
+           spen_n = grasp_totals.spen_n + EXCLUDED.spen_n, \
+           spen_sum = grasp_totals.spen_sum + EXCLUDED.spen_sum, \
+           q1_n = grasp_totals.q1_n + EXCLUDED.q1_n, \
+           q1_sum = grasp_totals.q1_sum + EXCLUDED.q1_sum",
+    )
+    .bind(object_id)
+    .bind(batch_id)
+    .bind(keys.iter().map(|k| k.0.as_str()).collect::<Vec<_>>())
+    .bind(keys.iter().map(|k| k.1.as_str()).collect::<Vec<_>>())
+    .bind(column(|s| s.grasps))
+    .bind(column(|s| s.pen_n))
+    .bind(float(|s| s.pen_sum))
+    .bind(column(|s| s.spen_n))
+    .bind(float(|s| s.spen_sum))
+    .bind(column(|s| s.q1_n))
+    .bind(float(|s| s.q1_sum))
+    .execute(&mut *conn)
+    .await?;
+    Ok(())
 }
 
 async fn copy_in(conn: &mut PgConnection, data: &[u8]) -> Result<u64, sqlx::Error> {
@@ -213,6 +313,7 @@ async fn insert_skipping_existing(
     batch_id: Uuid,
     job_id: JobId,
     rows: &[Row<'_>],
+    totals: &mut Totals,
 ) -> Result<u64, StoreError> {
     let separator = FINGER_SEPARATOR.to_string();
     let category: Vec<&str> = rows.iter().map(|r| r.category).collect();
@@ -234,7 +335,8 @@ async fn insert_skipping_existing(
          FROM UNNEST($4::text[], $5::text[], $6::text[], $7::float8[], $8::float8[], $9::float8[],
                      $10::text[], $11::text[], $12::bigint[], $13::bigint[], $14::bool[], $15::text[])
               AS t(c, p, s, q, pe, sp, f, cap, sd, ix, v, r)
-         ON CONFLICT ON CONSTRAINT grasps_candidate_key DO NOTHING"
+         ON CONFLICT ON CONSTRAINT grasps_candidate_key DO NOTHING
+         RETURNING part, style, q1, pen_mm, spen_mm"
     ))
     .bind(object_id)
     .bind(batch_id)
@@ -251,7 +353,16 @@ async fn insert_skipping_existing(
     .bind(&index)
     .bind(&valid)
     .bind(&record)
-    .execute(&mut *conn)
+    .fetch_all(&mut *conn)
     .await?;
-    Ok(done.rows_affected())
+    for row in &done {
+        totals.add(
+            row.try_get(0)?,
+            row.try_get(1)?,
+            row.try_get(2)?,
+            row.try_get(3)?,
+            row.try_get(4)?,
+        );
+    }
+    Ok(done.len() as u64)
 }

@@ -171,7 +171,7 @@ pub async fn batch_progress(pool: &PgPool, id: Uuid) -> Result<Option<BatchProgr
            (SELECT count(*) FROM objects WHERE batch_id = $1 AND prepared_at IS NOT NULL) AS prepared, \
            (SELECT count(DISTINCT object_id) FROM jobs \
               WHERE batch_id = $1 AND state = 'dead' AND object_id IS NOT NULL) AS failed, \
-           (SELECT count(*) FROM grasps WHERE batch_id = $1) AS grasps",
+           (SELECT coalesce(sum(grasps), 0)::bigint FROM grasp_totals WHERE batch_id = $1) AS grasps",
     )
     .bind(id)
     .fetch_one(pool)

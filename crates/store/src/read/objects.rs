@@ -48,7 +48,8 @@ pub async fn object_page(
     let mut query = QueryBuilder::<Postgres>::new(
         "SELECT o.id, o.batch_id, o.name, o.category, o.prepared_at, o.created_at, \
          (SELECT count(*) FROM parts p WHERE p.object_id = o.id) AS parts, \
-         (SELECT count(*) FROM grasps g WHERE g.object_id = o.id) AS grasps \
+         (SELECT coalesce(sum(t.grasps), 0)::bigint FROM grasp_totals t WHERE t.object_id = o.id) \
+            AS grasps \
          FROM objects o WHERE true",
     );
     if let Some(batch) = filter.batch_id {

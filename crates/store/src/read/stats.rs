@@ -44,8 +44,10 @@ pub struct DatasetStats {
     pub styles: Vec<StyleStats>,
 }
 
-/// Computes the table. Means are over the stored grasp rows (`pen_mm`, `spen_mm`, `q1` columns);
-/// yield comes from the per part/style counters the validation jobs add to.
+/// Computes the table. Means are over the stored grasp rows (`pen_mm`, `spen_mm`, `q1` columns),
+/// from the running totals the completions keep (`grasp_totals`), so the cost does not grow
+/// with the number of grasps; yield comes from the per part/style counters the validation jobs
+/// add to.
 pub async fn dataset_stats(pool: &PgPool, batch: Option<Uuid>) -> Result<DatasetStats, StoreError> {
     let totals = sqlx::query(
         "SELECT \
@@ -61,9 +63,11 @@ pub async fn dataset_stats(pool: &PgPool, batch: Option<Uuid>) -> Result<Dataset
 
     let style_rows = sqlx::query(
         "WITH g AS ( \
-            SELECT style, count(*) AS grasps, avg(pen_mm) AS pen, avg(spen_mm) AS spen, \
-                   avg(q1) AS q1 \
-            FROM grasps WHERE $1::uuid IS NULL OR batch_id = $1 GROUP BY style), \
+            SELECT style, sum(grasps)::bigint AS grasps, \
+                   sum(pen_sum) / nullif(sum(pen_n), 0) AS pen, \
+                   sum(spen_sum) / nullif(sum(spen_n), 0) AS spen, \
+                   sum(q1_sum) / nullif(sum(q1_n), 0) AS q1 \
+            FROM grasp_totals WHERE $1::uuid IS NULL OR batch_id = $1 GROUP BY style), \
          y AS ( \
             SELECT style, sum(candidates)::bigint AS candidates, sum(valid)::bigint AS valid \
             FROM part_yields WHERE $1::uuid IS NULL OR batch_id = $1 GROUP BY style) \
