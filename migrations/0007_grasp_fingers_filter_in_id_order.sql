@@ -21,3 +21,9 @@ DROP INDEX IF EXISTS grasps_fingers_idx;
 -- are paged from this index in id order rather than collected through the candidate key and
 -- sorted (or, without it, found by walking the whole table in id order).
 CREATE INDEX grasps_object_idx ON grasps (object_id, id);
+
+-- The same for the other keyset reads under a filter: a batch's objects, and a batch's dead jobs
+-- (the failures its progress lists), which a plan without sorts would otherwise find by walking
+-- every object or job in id order.
+CREATE INDEX objects_batch_idx ON objects (batch_id, id);
+CREATE INDEX jobs_dead_idx ON jobs (batch_id, id) WHERE state = 'dead';
