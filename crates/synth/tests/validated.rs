@@ -49,7 +49,7 @@ fn accepted_wrap_resimulated(
             let fresh = resimulator
                 .resimulate(part, &palm, &joints, direction)
                 .expect("the simulation is enabled and the direction known");
-            let recorded = recorded.get(*direction).expect("every direction recorded").clone();
+            let recorded = *recorded.get(*direction).expect("every direction recorded");
             (*direction, recorded, fresh)
         })
         .collect()
