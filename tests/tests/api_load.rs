@@ -1,5 +1,6 @@
 //! Load check of the read path: `GET /v1/grasps` with a filter at 64 concurrent clients (p50 /
-//! p99 latency) and `GET /v1/export` throughput, against a real server on loopback.
+//! p99 latency), a finger-filtered page at one client, and `GET /v1/export` throughput, against
+//! a real server on loopback.
 //!
 //! By default the table holds 20 000 grasps and each client sends 10 requests, which keeps the
 //! suite fast. The benchmark figures are taken with the full size:
@@ -296,6 +297,23 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
             backends / n * 1e6
         );
     }
+
+    // A finger filter that nearly every grasp matches, one client: each page walks an id-ordered
+    // index (with a GIN index on the fingers, generic plans read and sorted every match).
+    let url = format!("{base}/v1/grasps?category=mug&finger=thumb&finger=index&limit=100");
+    let mut single = Vec::new();
+    for _ in 0..requests.max(20) {
+        let t = Instant::now();
+        let page: Value = http.get(&url).send().await.unwrap().json().await.unwrap();
+        single.push(t.elapsed());
+        assert_eq!(page["items"].as_array().map(Vec::len), Some(100), "{page}");
+    }
+    single.sort();
+    eprintln!(
+        "GET /v1/grasps?category=mug&finger=thumb&finger=index, one client: p50 {:.2?}, p99 {:.2?}",
+        percentile(&single, 50.0),
+        percentile(&single, 99.0)
+    );
 
     // Export of everything: throughput, and every line parses.
     let t = Instant::now();
