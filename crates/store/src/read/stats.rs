@@ -49,36 +49,47 @@ pub struct DatasetStats {
 /// with the number of grasps; yield comes from the per part/style counters the validation jobs
 /// add to.
 pub async fn dataset_stats(pool: &PgPool, batch: Option<Uuid>) -> Result<DatasetStats, StoreError> {
-    let totals = sqlx::query(
+    // Two statements per shape rather than `$1 IS NULL OR batch_id = $1`: a generic plan of that
+    // predicate cannot use the batch indexes, so a batch's table would cost the whole dataset's.
+    let scope = |column: &str| match batch {
+        Some(_) => format!("WHERE {column} = $1"),
+        None => String::new(),
+    };
+    let totals_sql = format!(
         "SELECT \
-           (SELECT count(*) FROM objects WHERE $1::uuid IS NULL OR batch_id = $1) AS objects, \
-           (SELECT count(DISTINCT category) FROM objects WHERE $1::uuid IS NULL OR batch_id = $1) \
-              AS categories, \
-           (SELECT count(*) FROM parts p JOIN objects o ON o.id = p.object_id \
-              WHERE $1::uuid IS NULL OR o.batch_id = $1) AS parts",
-    )
-    .bind(batch)
-    .fetch_one(pool)
-    .await?;
+           (SELECT count(*) FROM objects {objects}) AS objects, \
+           (SELECT count(DISTINCT category) FROM objects {objects}) AS categories, \
+           (SELECT count(*) FROM parts p JOIN objects o ON o.id = p.object_id {joined}) AS parts",
+        objects = scope("batch_id"),
+        joined = scope("o.batch_id"),
+    );
+    let mut totals = sqlx::query(&totals_sql);
+    if let Some(batch) = batch {
+        totals = totals.bind(batch);
+    }
+    let totals = totals.fetch_one(pool).await?;
 
-    let style_rows = sqlx::query(
+    let styles_sql = format!(
         "WITH g AS ( \
             SELECT style, sum(grasps)::bigint AS grasps, \
                    sum(pen_sum) / nullif(sum(pen_n), 0) AS pen, \
                    sum(spen_sum) / nullif(sum(spen_n), 0) AS spen, \
                    sum(q1_sum) / nullif(sum(q1_n), 0) AS q1 \
-            FROM grasp_totals WHERE $1::uuid IS NULL OR batch_id = $1 GROUP BY style), \
+            FROM grasp_totals {scope} GROUP BY style), \
          y AS ( \
             SELECT style, sum(candidates)::bigint AS candidates, sum(valid)::bigint AS valid \
-            FROM part_yields WHERE $1::uuid IS NULL OR batch_id = $1 GROUP BY style) \
+            FROM part_yields {scope} GROUP BY style) \
          SELECT coalesce(g.style, y.style) AS style, coalesce(g.grasps, 0) AS grasps, \
                 g.pen, g.spen, g.q1, coalesce(y.candidates, 0) AS candidates, \
                 coalesce(y.valid, 0) AS valid \
          FROM g FULL OUTER JOIN y ON g.style = y.style ORDER BY 1",
-    )
-    .bind(batch)
-    .fetch_all(pool)
-    .await?;
+        scope = scope("batch_id"),
+    );
+    let mut style_rows = sqlx::query(&styles_sql);
+    if let Some(batch) = batch {
+        style_rows = style_rows.bind(batch);
+    }
+    let style_rows = style_rows.fetch_all(pool).await?;
 
     let mut styles = Vec::with_capacity(style_rows.len());
     for row in &style_rows {
