@@ -186,9 +186,10 @@ async fn add_totals(
     if totals.0.is_empty() {
         return Ok(());
     }
-    let (keys, sums): (Vec<_>, Vec<_>) = totals.0.iter().map(|(k, s)| (k, s)).unzip();
-    let column = |f: fn(&Sums) -> i64| sums.iter().map(|s| f(s)).collect::<Vec<i64>>();
-    let float = |f: fn(&Sums) -> f64| sums.iter().map(|s| f(s)).collect::<Vec<f64>>();
+    let key =
+        |f: fn(&(String, String)) -> &str| totals.0.iter().map(|(k, _)| f(k)).collect::<Vec<_>>();
+    let column = |f: fn(&Sums) -> i64| totals.0.iter().map(|(_, s)| f(s)).collect::<Vec<_>>();
+    let float = |f: fn(&Sums) -> f64| totals.0.iter().map(|(_, s)| f(s)).collect::<Vec<_>>();
     sqlx::query(
         "INSERT INTO grasp_totals (object_id, batch_id, part, style, grasps, pen_n, pen_sum, \
                                    spen_n, spen_sum, q1_n, q1_sum) \
@@ -206,8 +207,8 @@ async fn add_totals(
     )
     .bind(object_id)
     .bind(batch_id)
-    .bind(keys.iter().map(|k| k.0.as_str()).collect::<Vec<_>>())
-    .bind(keys.iter().map(|k| k.1.as_str()).collect::<Vec<_>>())
+    .bind(key(|k| &k.0))
+    .bind(key(|k| &k.1))
     .bind(column(|s| s.grasps))
     .bind(column(|s| s.pen_n))
     .bind(float(|s| s.pen_sum))

@@ -63,11 +63,14 @@ pub async fn dataset_stats(pool: &PgPool, batch: Option<Uuid>) -> Result<Dataset
         objects = scope("batch_id"),
         joined = scope("o.batch_id"),
     );
-    let mut totals = sqlx::query(&totals_sql);
-    if let Some(batch) = batch {
-        totals = totals.bind(batch);
-    }
-    let totals = totals.fetch_one(pool).await?;
+    let scoped = |sql| {
+        let query = sqlx::query(sql);
+        match batch {
+            Some(batch) => query.bind(batch),
+            None => query,
+        }
+    };
+    let totals = scoped(&totals_sql).fetch_one(pool).await?;
 
     let styles_sql = format!(
         "WITH g AS ( \
@@ -85,11 +88,7 @@ pub async fn dataset_stats(pool: &PgPool, batch: Option<Uuid>) -> Result<Dataset
          FROM g FULL OUTER JOIN y ON g.style = y.style ORDER BY 1",
         scope = scope("batch_id"),
     );
-    let mut style_rows = sqlx::query(&styles_sql);
-    if let Some(batch) = batch {
-        style_rows = style_rows.bind(batch);
-    }
-    let style_rows = style_rows.fetch_all(pool).await?;
+    let style_rows = scoped(&styles_sql).fetch_all(pool).await?;
 
     let mut styles = Vec::with_capacity(style_rows.len());
     for row in &style_rows {
