@@ -12,6 +12,7 @@
 
 mod error;
 pub mod model;
+pub mod packed;
 mod pg;
 pub mod read;
 mod retry;

@@ -78,8 +78,49 @@ async fn grasp_columns_mirror_the_record() {
     sqlx::query("DELETE FROM grasp_totals").execute(db.pool()).await.expect("clear");
     sqlx::query(backfill).execute(db.pool()).await.expect("backfill");
     totals_match_the_rows(&db).await;
+    // A row as stored before migration 0009 (inserted behind the totals' back) reads as before.
+    legacy_text_rows_read_as_before(&db, &store, batch.objects[0].id, batch.id).await;
+    json_pages_equal_the_rows(&db, 7).await;
     drop(store);
     db.drop_database().await.expect("drop");
+}
+
+/// A row stored before migration 0009 holds its record as JSON text and no packed form: it is
+/// served as that text, byte for byte, and read back as the record. A row with neither is
+/// refused.
+async fn legacy_text_rows_read_as_before(
+    db: &TestDatabase,
+    store: &PgStore,
+    object: uuid::Uuid,
+    batch: uuid::Uuid,
+) {
+    let mut record = fixtures::grasp("body", "pinch", 9, 1);
+    record.object = "mug".into();
+    // Text as serde_json wrote it before, with spacing no serialiser of today would produce.
+    let text = serde_json::to_string_pretty(&record).expect("serialise");
+    let insert = "INSERT INTO grasps (object_id, batch_id, category, part, style, seed,                   init_index, record, packed)                   VALUES ($1, $2, 'mug', 'body', 'pinch', 9, $3, $4, NULL) RETURNING id";
+    let id: i64 = sqlx::query_scalar(insert)
+        .bind(object)
+        .bind(batch)
+        .bind(1_i64)
+        .bind(&text)
+        .fetch_one(db.pool())
+        .await
+        .expect("legacy row");
+    let row = dexgrasp_store::read::grasp_by_id(db.pool(), id).await.expect("read").expect("row");
+    assert_eq!(row.record_json, text);
+    let stored = store.object_grasps(object).await.expect("object grasps");
+    let legacy = stored.iter().find(|g| g.id == id).expect("legacy grasp listed");
+    assert_eq!(legacy.record, record);
+    let neither = sqlx::query_scalar::<_, i64>(insert)
+        .bind(object)
+        .bind(batch)
+        .bind(2_i64)
+        .bind(None::<String>)
+        .fetch_one(db.pool())
+        .await;
+    let err = neither.expect_err("a row without a record");
+    assert!(err.to_string().contains("grasps_record_present"), "{err}");
 }
 
 /// The running totals (`grasp_totals`) hold, per object, part and style, the count of the
@@ -194,7 +235,7 @@ async fn check_grasp_rows(
 ) {
     let rows = sqlx::query(
         "SELECT category, part, style, q1, pen_mm, spen_mm, contact_fingers, caption, seed,
-                init_index, valid, record::jsonb->>'part', object_id, batch_id, job_id, record
+                init_index, valid, record IS NULL, object_id, batch_id, job_id, packed
          FROM grasps WHERE init_index BETWEEN $1 AND $1 + 2 ORDER BY init_index",
     )
     .bind(first)
@@ -214,13 +255,17 @@ async fn check_grasp_rows(
     assert_eq!(r.get::<String, _>(7), v.caption);
     assert_eq!((r.get::<i64, _>(8), r.get::<i64, _>(9)), (3, first));
     assert!(r.get::<bool, _>(10));
-    assert_eq!(r.get::<String, _>(11), "handle");
+    assert!(r.get::<bool, _>(11), "new rows hold the record packed, not as text");
     assert_eq!(r.get::<uuid::Uuid, _>(12), object);
     assert_eq!(r.get::<uuid::Uuid, _>(13), batch);
     assert_eq!(r.get::<Option<i64>, _>(14), Some(job));
     for (row, record) in rows.iter().zip(shard) {
+        let packed: Vec<u8> = row.get(15);
+        assert_eq!(&dexgrasp_store::packed::unpack(&packed).expect("unpack"), record);
+        let mut json = Vec::new();
+        dexgrasp_store::packed::write_json(&packed, &mut json).expect("JSON");
         let text = serde_json::to_string(record).expect("serialise");
-        assert_eq!(row.get::<String, _>(15), text, "record stored byte for byte");
+        assert_eq!(String::from_utf8(json).unwrap(), text, "served byte for byte as ingested");
     }
 
     let unnamed_row = &rows[1];

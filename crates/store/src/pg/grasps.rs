@@ -6,8 +6,9 @@
 //! is stored already (a re-ingested shard, overlapping shards) the unique key rejects the copy,
 //! the savepoint is rolled back and the rows go through the general path, one
 //! `INSERT … SELECT FROM UNNEST(arrays) … ON CONFLICT DO NOTHING`. Either way the grasps commit
-//! with the rest of the completion. The record is stored as the text serde_json wrote
-//! (migration 0003): no server-side JSON parse. The same transaction adds the inserted rows to
+//! with the rest of the completion. The record is stored packed ([`crate::packed`], migration
+//! 0009: ~1 kB instead of ~2.6 kB of JSON for a validated record), and PostgreSQL never parses
+//! it. The same transaction adds the inserted rows to
 //! the per object, part and style running totals the dataset table reads (`grasp_totals`,
 //! migration 0008).
 
@@ -30,7 +31,7 @@ const TEXT_OID: i32 = 25;
 
 /// The columns both paths write, in this order.
 const COLUMNS: &str = "object_id, batch_id, job_id, category, part, style, q1, pen_mm, spen_mm, \
-                       contact_fingers, caption, seed, init_index, valid, record";
+                       contact_fingers, caption, seed, init_index, valid, packed";
 
 /// One grasp's column values, as both paths bind them.
 struct Row<'a> {
@@ -45,7 +46,8 @@ struct Row<'a> {
     seed: i64,
     index: i64,
     valid: bool,
-    record: String,
+    /// [`crate::packed::pack`] of the record.
+    packed: Vec<u8>,
 }
 
 /// The column values of `grasps`; a record without an object category takes `default_category`.
@@ -76,8 +78,7 @@ fn rows_of<'a>(
                 seed: to_i64(g.seed, "seed")?,
                 index: to_i64(g.index, "index")?,
                 valid: v.is_some_and(|v| v.valid),
-                record: serde_json::to_string(g)
-                    .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}")))?,
+                packed: crate::packed::pack(g)?,
             })
         })
         .collect()
@@ -235,7 +236,7 @@ fn copy_data(
     job_id: JobId,
     rows: &[Row<'_>],
 ) -> Result<Vec<u8>, StoreError> {
-    let estimate: usize = rows.iter().map(|r| r.record.len() + r.caption.len() + 256).sum();
+    let estimate: usize = rows.iter().map(|r| r.packed.len() + r.caption.len() + 256).sum();
     let mut out = CopyWriter(Vec::with_capacity(estimate + 32));
     out.0.extend_from_slice(b"PGCOPY\n\xff\r\n\0");
     out.i32(0); // flags: no oids
@@ -259,7 +260,7 @@ fn copy_data(
         out.field(&row.seed.to_be_bytes())?;
         out.field(&row.index.to_be_bytes())?;
         out.field(&[u8::from(row.valid)])?;
-        out.field(row.record.as_bytes())?;
+        out.field(&row.packed)?;
     }
     out.i16(-1);
     Ok(out.0)
@@ -328,13 +329,13 @@ async fn insert_skipping_existing(
     let seed: Vec<i64> = rows.iter().map(|r| r.seed).collect();
     let index: Vec<i64> = rows.iter().map(|r| r.index).collect();
     let valid: Vec<bool> = rows.iter().map(|r| r.valid).collect();
-    let record: Vec<&str> = rows.iter().map(|r| r.record.as_str()).collect();
+    let packed: Vec<&[u8]> = rows.iter().map(|r| r.packed.as_slice()).collect();
     let done = sqlx::query(&format!(
         "INSERT INTO grasps ({COLUMNS})
          SELECT $1, $2, $3, t.c, t.p, t.s, t.q, t.pe, t.sp,
                 string_to_array(t.f, E'\\x1f'), t.cap, t.sd, t.ix, t.v, t.r
          FROM UNNEST($4::text[], $5::text[], $6::text[], $7::float8[], $8::float8[], $9::float8[],
-                     $10::text[], $11::text[], $12::bigint[], $13::bigint[], $14::bool[], $15::text[])
+                     $10::text[], $11::text[], $12::bigint[], $13::bigint[], $14::bool[], $15::bytea[])
               AS t(c, p, s, q, pe, sp, f, cap, sd, ix, v, r)
          ON CONFLICT ON CONSTRAINT grasps_candidate_key DO NOTHING
          RETURNING part, style, q1, pen_mm, spen_mm"
@@ -353,7 +354,7 @@ async fn insert_skipping_existing(
     .bind(&seed)
     .bind(&index)
     .bind(&valid)
-    .bind(&record)
+    .bind(&packed)
     .fetch_all(&mut *conn)
     .await?;
     for row in &done {

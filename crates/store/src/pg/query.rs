@@ -90,16 +90,24 @@ impl PgStore {
         &self,
         object_id: Uuid,
     ) -> Result<Vec<StoredGrasp>, StoreError> {
-        let rows = sqlx::query("SELECT id, record FROM grasps WHERE object_id = $1 ORDER BY id")
-            .bind(object_id)
-            .fetch_all(&self.pool)
-            .await?;
+        let rows =
+            sqlx::query("SELECT id, packed, record FROM grasps WHERE object_id = $1 ORDER BY id")
+                .bind(object_id)
+                .fetch_all(&self.pool)
+                .await?;
         rows.iter()
             .map(|row| {
                 let id: i64 = row.try_get(0)?;
-                let record: String = row.try_get(1)?;
-                let record = serde_json::from_str(&record)
-                    .map_err(|e| StoreError::Corrupt(format!("grasp {id}: {e}")))?;
+                let corrupt = |e: StoreError| StoreError::Corrupt(format!("grasp {id}: {e}"));
+                // Packed, or JSON text in rows stored before migration 0009.
+                let record = match row.try_get::<Option<&[u8]>, _>(1)? {
+                    Some(packed) => crate::packed::unpack(packed).map_err(corrupt)?,
+                    None => {
+                        let text: Option<&str> = row.try_get(2)?;
+                        serde_json::from_str(text.unwrap_or_default())
+                            .map_err(|e| StoreError::Corrupt(format!("grasp {id}: {e}")))?
+                    }
+                };
                 Ok(StoredGrasp { id, object_id, record })
             })
             .collect()

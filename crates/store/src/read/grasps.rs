@@ -1,15 +1,17 @@
 //! Grasps by filter, in id order, one keyset page at a time; one grasp by id.
 //!
-//! The record is read as the text it was stored as (byte for byte) and handed on unparsed: pages and exports
-//! are assembled without a JSON round trip (see [`GraspRow::api_json`]), and [`grasp_page_json`]
-//! writes them straight from the result rows into the response text.
+//! A record is stored packed ([`crate::packed`], migration 0009) and served as the JSON text
+//! serde_json writes for it; rows stored before that migration hold the text itself, which is
+//! handed on unparsed. Pages and exports splice the grasp's keys into that text (see
+//! [`GraspRow::api_json`]), and [`grasp_page_json`] writes them straight from the result rows
+//! into the response text.
 
 use futures::TryStreamExt;
 use sqlx::{PgPool, Postgres, QueryBuilder, Row};
 use uuid::Uuid;
 
 use super::capped;
-use crate::StoreError;
+use crate::{packed, StoreError};
 
 /// Which grasps to return; every field narrows the selection (all are `AND`ed).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -50,7 +52,7 @@ pub struct GraspRow {
 impl GraspRow {
     /// The record's JSON object with `id`, `object_id` and `batch_id` added in front, so that the
     /// API's grasps carry the JSON Lines field names of `GraspRecord` plus their keys. Built by
-    /// splicing text: the record is not parsed.
+    /// splicing text: the record JSON is not parsed.
     pub fn api_json(&self) -> String {
         let mut out = String::with_capacity(self.record_json.len() + 100);
         write_api_json(&mut out, self.id, self.object_id, self.batch_id, &self.record_json);
@@ -124,12 +126,37 @@ fn push_filter(query: &mut QueryBuilder<'_, Postgres>, filter: &GraspFilter) {
     }
 }
 
+/// The columns every grasp read selects, in this order: [`record_json`] reads the last two.
+const SELECTED: &str = "SELECT id, object_id, batch_id, record, packed FROM grasps";
+
+/// The record's JSON text of a row selected with [`SELECTED`]: its packed form written as JSON
+/// into `scratch` (cleared first), or the stored text of a row from before migration 0009.
+fn record_json<'r>(
+    row: &'r sqlx::postgres::PgRow,
+    scratch: &'r mut Vec<u8>,
+) -> Result<&'r str, StoreError> {
+    let id = || row.try_get::<i64, _>(0).unwrap_or_default();
+    match row.try_get::<Option<&[u8]>, _>(4)? {
+        Some(packed) => {
+            scratch.clear();
+            packed::write_json(packed, scratch)
+                .map_err(|e| StoreError::Corrupt(format!("grasp {}: {e}", id())))?;
+            std::str::from_utf8(scratch)
+                .map_err(|e| StoreError::Corrupt(format!("grasp {} JSON: {e}", id())))
+        }
+        None => row
+            .try_get::<Option<&str>, _>(3)?
+            .ok_or_else(|| StoreError::Corrupt(format!("grasp {} has no record", id()))),
+    }
+}
+
 fn row_of(row: &sqlx::postgres::PgRow) -> Result<GraspRow, StoreError> {
+    let mut scratch = Vec::new();
     Ok(GraspRow {
-        id: row.try_get("id")?,
-        object_id: row.try_get("object_id")?,
-        batch_id: row.try_get("batch_id")?,
-        record_json: row.try_get("record")?,
+        id: row.try_get(0)?,
+        object_id: row.try_get(1)?,
+        batch_id: row.try_get(2)?,
+        record_json: record_json(row, &mut scratch)?.to_owned(),
     })
 }
 
@@ -152,11 +179,9 @@ pub fn grasp_page_sql(filter: &GraspFilter, after: Option<i64>) -> String {
     page_query(filter, after, 1).into_sql()
 }
 
-/// `SELECT id, object_id, batch_id, record` (in that order) of the page.
+/// The page's [`SELECTED`] columns.
 fn page_query(filter: &GraspFilter, after: Option<i64>, limit: i64) -> QueryBuilder<'_, Postgres> {
-    let mut query = QueryBuilder::<Postgres>::new(
-        "SELECT id, object_id, batch_id, record FROM grasps WHERE true",
-    );
+    let mut query = QueryBuilder::<Postgres>::new(format!("{SELECTED} WHERE true"));
     push_filter(&mut query, filter);
     if let Some(after) = after {
         query.push(" AND id > ").push_bind(after);
@@ -182,13 +207,15 @@ pub async fn grasp_page_json(
     let mut query = page_query(filter, after, limit);
     let mut rows = query.build().fetch(pool);
     let mut page = JsonPage { count: 0, last_id: None };
+    let mut scratch = Vec::new();
     while let Some(row) = rows.try_next().await? {
         let id: i64 = row.try_get(0)?;
         if layout == JsonLayout::Array && page.count > 0 {
             out.push(',');
         }
         let before = out.len();
-        write_api_json(out, id, row.try_get(1)?, row.try_get(2)?, row.try_get::<&str, _>(3)?);
+        let record = record_json(&row, &mut scratch)?;
+        write_api_json(out, id, row.try_get(1)?, row.try_get(2)?, record);
         if layout == JsonLayout::Lines {
             out.push('\n');
         }
@@ -206,10 +233,8 @@ pub async fn grasp_page_json(
 
 /// The grasp with this id, if stored.
 pub async fn grasp_by_id(pool: &PgPool, id: i64) -> Result<Option<GraspRow>, StoreError> {
-    let row = sqlx::query("SELECT id, object_id, batch_id, record FROM grasps WHERE id = $1")
-        .bind(id)
-        .fetch_optional(pool)
-        .await?;
+    let row =
+        sqlx::query(&format!("{SELECTED} WHERE id = $1")).bind(id).fetch_optional(pool).await?;
     row.as_ref().map(row_of).transpose()
 }
 

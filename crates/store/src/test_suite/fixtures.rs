@@ -75,10 +75,36 @@ pub async fn claim_within(
     }
 }
 
-/// A validated grasp record for `part`/`style` with candidate `index` of `seed`.
+/// A validated grasp record for `part`/`style` with candidate `index` of `seed`, shaped as
+/// dexgrasp writes them (~2.7 kB of JSON): the Shadow hand's 22 joints at full precision in
+/// `joints`, `pregrasp` and `squeeze`, every energy term, six gravity directions and a SHA-256
+/// `config_hash`.
 pub fn grasp(part: &str, style: &str, seed: u64, index: u64) -> GraspRecord {
-    let joints: BTreeMap<String, f64> = (0..22)
-        .map(|j| (format!("rh_J{j:02}"), 0.01 * (j as f64) + 0.001 * index as f64))
+    let names = [("FF", 4), ("MF", 4), ("RF", 4), ("LF", 5), ("TH", 5)]
+        .into_iter()
+        .flat_map(|(finger, n)| (1..=n).map(move |j| format!("rh_{finger}J{j}")));
+    let joints: BTreeMap<String, f64> = names
+        .enumerate()
+        .map(|(j, name)| (name, (0.1 + 0.012_345_678_9 * j as f64 + 0.001 * index as f64).sin()))
+        .collect();
+    let shifted = |by: f64| joints.iter().map(|(n, q)| (n.clone(), q + by)).collect();
+    let terms = ["total", "fc", "bar", "bar_links", "dis", "pen", "spen", "limit", "dir"];
+    let energy = terms
+        .iter()
+        .enumerate()
+        .map(|(k, term)| ((*term).to_owned(), (1.0 + k as f64 + index as f64).ln() / 7.0))
+        .collect();
+    let gravity = ["+x", "-x", "+y", "-y", "+z", "-z"]
+        .iter()
+        .enumerate()
+        .map(|(k, direction)| {
+            let moved = dexgrasp_format::GravityResult {
+                ok: true,
+                translation_mm: 0.37 * (k + 1) as f64,
+                rotation_deg: 0.21 * (k + 1) as f64,
+            };
+            ((*direction).to_owned(), moved)
+        })
         .collect();
     GraspRecord {
         schema: dexgrasp_format::SCHEMA_VERSION,
@@ -88,27 +114,30 @@ pub fn grasp(part: &str, style: &str, seed: u64, index: u64) -> GraspRecord {
         seed,
         index,
         hand: "shadow_right".into(),
-        object_transform: None,
+        object_transform: Some(dexgrasp_format::ObjectTransform {
+            scale: 0.123_456_789,
+            translation: [0.01, -0.02, 0.03],
+        }),
         wrist: Wrist {
             translation: [0.01 * index as f64, 0.0, 0.1],
             quat_wxyz: [1.0, 0.0, 0.0, 0.0],
         },
         joints: joints.clone(),
-        energy: BTreeMap::from([("total".to_string(), 1.5)]),
-        config_hash: "abc123".into(),
+        energy,
+        config_hash: "9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08".into(),
         validation: Some(Validation {
             valid: true,
             reasons: Vec::new(),
             pen_mm: 1.25,
             spen_mm: 0.5,
-            gravity: BTreeMap::new(),
+            gravity,
             q1: 0.01 * (index % 7) as f64,
             contact_fingers: vec!["thumb".into(), "index".into(), "palm".into()],
             touches_part: true,
             grasps_part: true,
             caption: format!("Grasp the {part} of the mug object, with contacts on thumb, index"),
-            pregrasp: joints.clone(),
-            squeeze: joints,
+            pregrasp: shifted(-0.1),
+            squeeze: shifted(0.1),
         }),
     }
 }

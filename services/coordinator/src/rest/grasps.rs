@@ -74,8 +74,8 @@ pub async fn list(
                 .map_err(|_| ApiError::bad_request("invalid cursor"))?,
         ),
     };
-    // Written as text straight from the result rows: the records are not parsed and
-    // re-serialised.
+    // Written as text straight from the result rows (packed records straight to JSON): no
+    // record is built and serialised.
     let mut body = String::with_capacity(16 * 1024);
     body.push_str("{\"items\":[");
     let page =
