@@ -76,7 +76,7 @@ pub async fn claim_within(
 }
 
 /// A validated grasp record for `part`/`style` with candidate `index` of `seed`, shaped as
-/// dexgrasp writes them (~2.7 kB of JSON): the Shadow hand's 22 joints at full precision in
+/// dexgrasp writes them (~3.2 kB of JSON): the Shadow hand's 22 joints at full precision in
 /// `joints`, `pregrasp` and `squeeze`, every energy term, six gravity directions and a SHA-256
 /// `config_hash`.
 pub fn grasp(part: &str, style: &str, seed: u64, index: u64) -> GraspRecord {

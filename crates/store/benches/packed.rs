@@ -1,0 +1,39 @@
+//! Cost per grasp record of the packed form (`dexgrasp_store::packed`), no database needed:
+//!
+//! - `pack`: what ingestion does to each record;
+//! - `write_json`: what each served record costs (decode + serde_json);
+//! - `serde_json`: the record's JSON serialisation alone, for comparison (ingestion's per-record
+//!   cost when records were stored as text).
+//!
+//! `cargo bench -p dexgrasp-store --bench packed`
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use dexgrasp_store::packed;
+use dexgrasp_store::test_suite::fixtures;
+
+fn records(c: &mut Criterion) {
+    let record = fixtures::grasp("handle", "wrap", 3, 4711);
+    let bytes = packed::pack(&record).expect("pack");
+    let json = serde_json::to_string(&record).expect("JSON");
+    eprintln!("record: {} bytes as JSON, {} bytes packed", json.len(), bytes.len());
+    let mut group = c.benchmark_group("record");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("pack", |b| b.iter(|| packed::pack(black_box(&record)).unwrap()));
+    let mut out = Vec::with_capacity(4096);
+    group.bench_function("write_json", |b| {
+        b.iter(|| {
+            out.clear();
+            packed::write_json(black_box(&bytes), &mut out).unwrap();
+            out.len()
+        })
+    });
+    group.bench_function("serde_json", |b| {
+        b.iter(|| serde_json::to_string(black_box(&record)).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, records);
+criterion_main!(benches);
