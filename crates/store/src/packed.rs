@@ -13,11 +13,9 @@
 //! (`json_of_a_packed_record_is_the_records_json` checks it on records with and without
 //! validation, with keys in and outside the dictionaries).
 //!
-//! The price is paid on reads: a served record's floats must be formatted again (~100 shortest
-//! round-trip decimals, ~5–7 µs per validated record on one core of a 2-core host, against
-//! nothing for stored text; `cargo bench -p dexgrasp-store --bench packed`). A hand-written
-//! writer of the same JSON was measured no faster than serde_json driven through `RecordJson`:
-//! the float formatting is the cost.
+//! The price is paid on reads: a served record's ~100 floats must be formatted again (shortest
+//! round-trip decimals), which stored text did not need. `json.rs` writes the JSON by hand to
+//! keep that the main cost (`cargo bench -p dexgrasp-store --bench packed`).
 //!
 //! Layout: one version byte ([`LAYOUT`]), then the `postcard` encoding of `PackedRecord`. A
 //! layout is never changed once released: a new one gets a new version byte, and [`unpack`]
@@ -31,10 +29,11 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 use dexgrasp_format::{GraspRecord, GravityResult, ObjectTransform, Validation, Wrist};
-use serde::ser::{SerializeMap, SerializeStruct};
-use serde::{Deserialize, Serialize, Serializer};
+use serde::{Deserialize, Serialize};
 
 use crate::StoreError;
+
+mod json;
 
 /// Version byte of the layout written by [`pack`].
 pub const LAYOUT: u8 = 1;
@@ -126,19 +125,6 @@ impl<'a, V: Copy> PackedMap<'a, V> {
 
     fn unpack(&self, dictionary: &[&str]) -> BTreeMap<String, V> {
         self.entries(dictionary).map(|(k, v)| (k.to_owned(), *v)).collect()
-    }
-}
-
-/// A [`PackedMap`] serialised as the JSON object of the map it packs.
-struct MapJson<'p, 'a, V>(&'p PackedMap<'a, V>, &'p [&'p str]);
-
-impl<V: Copy + Serialize> Serialize for MapJson<'_, '_, V> {
-    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut map = serializer.serialize_map(Some(self.0.values.len() + self.0.other.len()))?;
-        for (key, value) in self.0.entries(self.1) {
-            map.serialize_entry(key, value)?;
-        }
-        map.end()
     }
 }
 
@@ -238,69 +224,6 @@ impl PackedRecord<'_> {
             v.squeeze.check(&JOINTS, "squeeze")?;
         }
         Ok(())
-    }
-}
-
-/// A [`PackedRecord`] serialised as the JSON of the [`GraspRecord`] it packs: the same fields in
-/// the same order, skipped under the same conditions as `GraspRecord`'s serde attributes.
-struct RecordJson<'p, 'a>(&'p PackedRecord<'a>);
-
-impl Serialize for RecordJson<'_, '_> {
-    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let r = self.0;
-        let mut st = serializer.serialize_struct("GraspRecord", 13)?;
-        st.serialize_field("schema", &r.schema)?;
-        st.serialize_field("object", &r.object)?;
-        st.serialize_field("part", &r.part)?;
-        st.serialize_field("style", &r.style)?;
-        st.serialize_field("seed", &r.seed)?;
-        st.serialize_field("index", &r.index)?;
-        st.serialize_field("hand", &r.hand)?;
-        match &r.object_transform {
-            Some(transform) => st.serialize_field("object_transform", transform)?,
-            None => st.skip_field("object_transform")?,
-        }
-        st.serialize_field("wrist", &r.wrist)?;
-        st.serialize_field("joints", &MapJson(&r.joints, &JOINTS))?;
-        if r.energy.values.is_empty() && r.energy.other.is_empty() {
-            st.skip_field("energy")?;
-        } else {
-            st.serialize_field("energy", &MapJson(&r.energy, &ENERGY_TERMS))?;
-        }
-        let hash = r.config_hash.text();
-        if hash.is_empty() {
-            st.skip_field("config_hash")?;
-        } else {
-            st.serialize_field("config_hash", &hash)?;
-        }
-        match &r.validation {
-            Some(v) => st.serialize_field("validation", &ValidationJson(v))?,
-            None => st.skip_field("validation")?,
-        }
-        st.end()
-    }
-}
-
-/// A [`PackedValidation`] serialised as the JSON of the [`Validation`] it packs.
-struct ValidationJson<'p, 'a>(&'p PackedValidation<'a>);
-
-impl Serialize for ValidationJson<'_, '_> {
-    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let v = self.0;
-        let mut st = serializer.serialize_struct("Validation", 12)?;
-        st.serialize_field("valid", &v.valid)?;
-        st.serialize_field("reasons", &v.reasons)?;
-        st.serialize_field("pen_mm", &v.pen_mm)?;
-        st.serialize_field("spen_mm", &v.spen_mm)?;
-        st.serialize_field("gravity", &MapJson(&v.gravity, &DIRECTIONS))?;
-        st.serialize_field("q1", &v.q1)?;
-        st.serialize_field("contact_fingers", &v.contact_fingers)?;
-        st.serialize_field("touches_part", &v.touches_part)?;
-        st.serialize_field("grasps_part", &v.grasps_part)?;
-        st.serialize_field("caption", &v.caption)?;
-        st.serialize_field("pregrasp", &MapJson(&v.pregrasp, &JOINTS))?;
-        st.serialize_field("squeeze", &MapJson(&v.squeeze, &JOINTS))?;
-        st.end()
     }
 }
 
@@ -438,8 +361,7 @@ pub fn unpack(bytes: &[u8]) -> Result<GraspRecord, StoreError> {
 /// serde_json writes for [`unpack`]'s record, written straight from the packed form.
 pub fn write_json(bytes: &[u8], out: &mut Vec<u8>) -> Result<(), StoreError> {
     let packed = decode(bytes)?;
-    serde_json::to_writer(out, &RecordJson(&packed))
-        .map_err(|e| StoreError::Corrupt(format!("packed grasp record as JSON: {e}")))
+    json::Json::new(out).record(&packed)
 }
 
 #[cfg(test)]
@@ -523,6 +445,7 @@ mod tests {
         v.pregrasp.clear();
         v.caption = "quotes \" and \\ and \u{1f} and ünïcödé".into();
         odd.object_transform = None;
+        odd.wrist.translation[1] = f64::NAN;
         odd.config_hash = "ABCDEF".into();
         let mut candidate = record();
         candidate.validation = None;
@@ -543,7 +466,10 @@ mod tests {
     #[test]
     fn records_come_back_equal() {
         for record in cases() {
-            assert_eq!(unpack(&pack(&record).unwrap()).unwrap(), record);
+            // Compared through Debug, which tells every value apart but also equates NaN with
+            // NaN (their bits are `float_bits_survive_nan_included`'s business).
+            let back = unpack(&pack(&record).unwrap()).unwrap();
+            assert_eq!(format!("{back:?}"), format!("{record:?}"));
         }
     }
 
@@ -608,9 +534,13 @@ mod tests {
     }
 
     #[test]
-    fn dictionaries_are_sorted_and_distinct() {
+    fn dictionaries_are_sorted_distinct_and_plain() {
         for dictionary in [&JOINTS[..], &ENERGY_TERMS[..], &DIRECTIONS[..]] {
             assert!(dictionary.windows(2).all(|w| w[0] < w[1]), "{dictionary:?}");
+            // Written into JSON as literals (`json.rs`): nothing to escape.
+            for name in dictionary {
+                assert!(name.bytes().all(|b| b.is_ascii_graphic() && b != b'"' && b != b'\\'));
+            }
         }
     }
 
