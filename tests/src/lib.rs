@@ -91,6 +91,8 @@ pub struct CoordinatorOptions {
     pub rest_port: u16,
     /// Operator token of the REST API (batch upload); `None` refuses uploads.
     pub operator_token: Option<String>,
+    /// `--grasp-records` (`packed` or `text`); `None` leaves the default.
+    pub grasp_records: Option<&'static str>,
 }
 
 impl Default for CoordinatorOptions {
@@ -102,6 +104,7 @@ impl Default for CoordinatorOptions {
             grpc_port: 0,
             rest_port: 0,
             operator_token: None,
+            grasp_records: None,
         }
     }
 }
@@ -124,6 +127,9 @@ impl CoordinatorProcess {
         command.arg("coordinator");
         if let Some(token) = &options.operator_token {
             command.args(["--operator-token", token]);
+        }
+        if let Some(records) = options.grasp_records {
+            command.args(["--grasp-records", records]);
         }
         let mut child = command
             .args(["--database-url", database_url])

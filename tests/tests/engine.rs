@@ -383,10 +383,16 @@ async fn a_coordinator_killed_and_restarted_mid_batch_still_completes_it() {
         "the batch must still be running when the coordinator dies: {before:?}"
     );
     coordinator.kill();
-    // Same ports, so that the workers (which keep retrying) find it again.
+    // Same ports, so that the workers (which keep retrying) find it again. The new one stores
+    // records as text where the first packed them: a batch's rows may be of both kinds.
     let restarted = CoordinatorProcess::spawn(
         env.db.url(),
-        &CoordinatorOptions { grpc_port: grpc.port(), rest_port: rest.port(), ..options },
+        &CoordinatorOptions {
+            grpc_port: grpc.port(),
+            rest_port: rest.port(),
+            grasp_records: Some("text"),
+            ..options
+        },
     );
     let progress = wait_for_batch(&env.store, batch, WAIT, Duration::from_millis(100))
         .await
@@ -397,6 +403,11 @@ async fn a_coordinator_killed_and_restarted_mid_batch_still_completes_it() {
         local_grasps(&[jobs]),
         "nothing lost, nothing doubled"
     );
+    let text_rows: i64 = sqlx::query_scalar("SELECT count(*) FROM grasps WHERE record IS NOT NULL")
+        .fetch_one(env.db.pool())
+        .await
+        .expect("count");
+    assert!(text_rows > 0, "the restarted coordinator stored records as text");
     drop(restarted);
     env.db.drop_database().await.expect("test database dropped");
 }

@@ -2,7 +2,8 @@
 //!
 //! - `noop_jobs`: no-op jobs through claim → complete, several claimers at once (jobs/s);
 //! - `grasp_ingest`: grasp rows ingested by completions, one at a time (rows/s);
-//! - `grasp_ingest_2_concurrent`: the same with two completions in flight (rows/s).
+//! - `grasp_ingest_2_concurrent`: the same with two completions in flight (rows/s);
+//! - `grasp_ingest_text`: `grasp_ingest` with records stored as JSON text (`RecordStorage::Text`).
 //!
 //! Short run: `cargo bench -p dexgrasp-store --bench engine -- --warm-up-time 1 --measurement-time 5`
 
@@ -13,7 +14,9 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dexgrasp_store::test_suite::fixtures;
 use dexgrasp_store::testing::bench_store;
-use dexgrasp_store::{ClaimRequest, Completion, NewBatch, NewJob, PgStore, Store};
+use dexgrasp_store::{
+    ClaimRequest, Completion, NewBatch, NewJob, PgStore, PgStoreConfig, RecordStorage, Store,
+};
 
 /// Jobs per measured iteration of `noop_jobs`.
 const JOBS: usize = 2000;
@@ -125,14 +128,22 @@ fn benches(c: &mut Criterion) {
     let next_seed = AtomicU64::new(0);
     // Completions arrive from many workers at once; two at a time (this machine's cores) shows
     // how far concurrent completions add up.
-    for (name, concurrent) in [("grasp_ingest", 1), ("grasp_ingest_2_concurrent", 2)] {
+    let text = Arc::new(PgStore::new(
+        store.pool().clone(),
+        PgStoreConfig { records: RecordStorage::Text, ..*store.config() },
+    ));
+    for (name, concurrent, store) in [
+        ("grasp_ingest", 1, &store),
+        ("grasp_ingest_2_concurrent", 2, &store),
+        ("grasp_ingest_text", 1, &text),
+    ] {
         group.throughput(Throughput::Elements(concurrent as u64 * GRASPS));
         group.bench_function(name, |b| {
             b.iter_custom(|iters| {
                 runtime.block_on(async {
                     let mut elapsed = Duration::ZERO;
                     for _ in 0..iters {
-                        elapsed += ingest(&store, &next_seed, concurrent).await;
+                        elapsed += ingest(store, &next_seed, concurrent).await;
                     }
                     elapsed
                 })
@@ -140,7 +151,7 @@ fn benches(c: &mut Criterion) {
         });
     }
     group.finish();
-    drop(store);
+    drop((store, text));
     runtime.block_on(db.drop_database()).expect("drop");
 }
 

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use dexgrasp_store::test_suite::{fixtures, Backend, RETRY_POLICY};
 use dexgrasp_store::testing::TestDatabase;
-use dexgrasp_store::{CompleteOutcome, Completion, PgStore, PgStoreConfig, Store};
+use dexgrasp_store::{CompleteOutcome, Completion, PgStore, PgStoreConfig, RecordStorage, Store};
 use sqlx::Row;
 
 async fn postgres() -> Backend {
@@ -20,13 +20,25 @@ async fn postgres() -> Backend {
 dexgrasp_store::store_test_suite!(postgres);
 
 /// The grasp row's columns are taken from the record (and the object's category when the record
-/// names none), so the REST filters see what the JSON says. Checked on both ingestion paths: a
-/// completion of new candidates (binary `COPY`) and one that repeats a stored candidate
-/// (`INSERT … ON CONFLICT DO NOTHING` after the copy's unique violation).
+/// names none), so the REST filters see what the JSON says, and the record is stored packed and
+/// served byte for byte as ingested. Checked on both ingestion paths: a completion of new
+/// candidates (binary `COPY`) and one that repeats a stored candidate (`INSERT … ON CONFLICT DO
+/// NOTHING` after the copy's unique violation).
 #[tokio::test]
 async fn grasp_columns_mirror_the_record() {
+    columns_mirror_the_record(RecordStorage::Packed).await;
+}
+
+/// The same with records stored as JSON text.
+#[tokio::test]
+async fn grasp_columns_mirror_the_record_stored_as_text() {
+    columns_mirror_the_record(RecordStorage::Text).await;
+}
+
+async fn columns_mirror_the_record(records: RecordStorage) {
     let db = TestDatabase::create(4).await.expect("test database");
-    let store = PgStore::new(db.pool().clone(), PgStoreConfig::default());
+    let store =
+        PgStore::new(db.pool().clone(), PgStoreConfig { records, ..PgStoreConfig::default() });
     let batch = fixtures::batch(1, 0, 3);
     store.create_batch(batch.clone()).await.expect("create");
     let shard = |first: u64| {
@@ -50,7 +62,8 @@ async fn grasp_columns_mirror_the_record() {
         Completion { grasps: first.clone(), follow_ups: vec![follow], ..Completion::default() };
     let done = store.complete(job.lease, completion).await.expect("complete");
     assert!(matches!(done, CompleteOutcome::Completed { grasps_inserted: 3, .. }), "{done:?}");
-    check_grasp_rows(&db, 11, &first, batch.objects[0].id, batch.id, job.lease.job_id).await;
+    let object = batch.objects[0].id;
+    check_grasp_rows(&db, records, 11, &first, object, batch.id, job.lease.job_id).await;
 
     // The second shard repeats the first shard's `bare` candidate: the copy fails on the unique
     // key and the whole shard takes the general path, skipping only the repeat.
@@ -63,7 +76,7 @@ async fn grasp_columns_mirror_the_record() {
         matches!(done, CompleteOutcome::Completed { grasps_inserted: 3, grasps_existing: 1, .. }),
         "{done:?}"
     );
-    check_grasp_rows(&db, 21, &second[..3], batch.objects[0].id, batch.id, second_job.lease.job_id)
+    check_grasp_rows(&db, records, 21, &second[..3], object, batch.id, second_job.lease.job_id)
         .await;
     let total: i64 = sqlx::query_scalar("SELECT count(*) FROM grasps")
         .fetch_one(db.pool())
@@ -227,6 +240,7 @@ async fn json_pages_equal_the_rows(db: &TestDatabase, stored: usize) {
 /// The rows `init_index` `first..first + 3` hold the columns of `shard` (named, unnamed, bare).
 async fn check_grasp_rows(
     db: &TestDatabase,
+    records: RecordStorage,
     first: i64,
     shard: &[dexgrasp_format::GraspRecord],
     object: uuid::Uuid,
@@ -235,7 +249,7 @@ async fn check_grasp_rows(
 ) {
     let rows = sqlx::query(
         "SELECT category, part, style, q1, pen_mm, spen_mm, contact_fingers, caption, seed,
-                init_index, valid, record IS NULL, object_id, batch_id, job_id, packed
+                init_index, valid, record IS NULL, object_id, batch_id, job_id, packed, record
          FROM grasps WHERE init_index BETWEEN $1 AND $1 + 2 ORDER BY init_index",
     )
     .bind(first)
@@ -255,17 +269,27 @@ async fn check_grasp_rows(
     assert_eq!(r.get::<String, _>(7), v.caption);
     assert_eq!((r.get::<i64, _>(8), r.get::<i64, _>(9)), (3, first));
     assert!(r.get::<bool, _>(10));
-    assert!(r.get::<bool, _>(11), "new rows hold the record packed, not as text");
+    assert_eq!(r.get::<bool, _>(11), records == RecordStorage::Packed, "one of the two forms");
     assert_eq!(r.get::<uuid::Uuid, _>(12), object);
     assert_eq!(r.get::<uuid::Uuid, _>(13), batch);
     assert_eq!(r.get::<Option<i64>, _>(14), Some(job));
     for (row, record) in rows.iter().zip(shard) {
-        let packed: Vec<u8> = row.get(15);
-        assert_eq!(&dexgrasp_store::packed::unpack(&packed).expect("unpack"), record);
-        let mut json = Vec::new();
-        dexgrasp_store::packed::write_json(&packed, &mut json).expect("JSON");
         let text = serde_json::to_string(record).expect("serialise");
-        assert_eq!(String::from_utf8(json).unwrap(), text, "served byte for byte as ingested");
+        let (packed, stored_text): (Option<Vec<u8>>, Option<String>) = (row.get(15), row.get(16));
+        match records {
+            RecordStorage::Packed => {
+                assert_eq!(stored_text, None);
+                let packed = packed.expect("packed record");
+                assert_eq!(&dexgrasp_store::packed::unpack(&packed).expect("unpack"), record);
+                let mut json = Vec::new();
+                dexgrasp_store::packed::write_json(&packed, &mut json).expect("JSON");
+                assert_eq!(String::from_utf8(json).unwrap(), text, "served as ingested");
+            }
+            RecordStorage::Text => {
+                assert_eq!(packed, None);
+                assert_eq!(stored_text, Some(text), "stored byte for byte");
+            }
+        }
     }
 
     let unnamed_row = &rows[1];

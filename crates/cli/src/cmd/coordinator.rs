@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use dexgrasp_coordinator::{Coordinator, CoordinatorConfig, PoolSizes};
-use dexgrasp_store::{PgStoreConfig, RetryPolicy};
+use dexgrasp_store::{PgStoreConfig, RecordStorage, RetryPolicy};
 
 /// Arguments of `dexgrasp coordinator`.
 #[derive(Debug, clap::Args)]
@@ -52,6 +52,18 @@ pub struct Args {
     /// cores + 1].
     #[arg(long, env = "DEXGRASP_API_DATABASE_CONNECTIONS")]
     api_database_connections: Option<u32>,
+    /// How new grasp records are stored: `packed` (a third of the disk, faster ingestion) or
+    /// `text` (their JSON, cheaper to serve); rows of either kind are read alike
+    /// (docs/operations.md).
+    #[arg(long, env = "DEXGRASP_GRASP_RECORDS", value_enum, default_value_t = GraspRecords::Packed)]
+    grasp_records: GraspRecords,
+}
+
+/// Values of `--grasp-records`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum GraspRecords {
+    Packed,
+    Text,
 }
 
 fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
@@ -78,6 +90,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         retry: RetryPolicy {
             base: seconds("retry-base-seconds", args.retry_base_seconds)?,
             ..RetryPolicy::default()
+        },
+        records: match args.grasp_records {
+            GraspRecords::Packed => RecordStorage::Packed,
+            GraspRecords::Text => RecordStorage::Text,
         },
         ..PgStoreConfig::default()
     };

@@ -94,9 +94,15 @@ impl PgStore {
         let mut grasps_inserted = 0;
         if !completion.grasps.is_empty() {
             let object_id = require_object(object_id, lease, "grasps")?;
-            grasps_inserted =
-                insert_grasps(&mut tx, object_id, batch_id, lease.job_id, &completion.grasps)
-                    .await?;
+            grasps_inserted = insert_grasps(
+                &mut tx,
+                object_id,
+                batch_id,
+                lease.job_id,
+                &completion.grasps,
+                self.config.records,
+            )
+            .await?;
         }
         if !completion.yields.is_empty() {
             let object_id = require_object(object_id, lease, "yields")?;

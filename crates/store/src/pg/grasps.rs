@@ -7,15 +7,16 @@
 //! the savepoint is rolled back and the rows go through the general path, one
 //! `INSERT … SELECT FROM UNNEST(arrays) … ON CONFLICT DO NOTHING`. Either way the grasps commit
 //! with the rest of the completion. The record is stored packed ([`crate::packed`], migration
-//! 0009: ~1 kB instead of ~2.6 kB of JSON for a validated record), and PostgreSQL never parses
-//! it. The same transaction adds the inserted rows to
-//! the per object, part and style running totals the dataset table reads (`grasp_totals`,
-//! migration 0008).
+//! 0009: ~1 kB instead of ~3 kB of JSON for a validated record) or as the JSON text serde_json
+//! writes, as [`RecordStorage`] says; PostgreSQL never parses it. The same transaction adds the
+//! inserted rows to the per object, part and style running totals the dataset table reads
+//! (`grasp_totals`, migration 0008).
 
 use dexgrasp_format::GraspRecord;
 use sqlx::{PgConnection, Row as _};
 use uuid::Uuid;
 
+use super::RecordStorage;
 use crate::{JobId, StoreError};
 
 /// Separates contact finger names inside one array element of the general path; PostgreSQL
@@ -31,7 +32,7 @@ const TEXT_OID: i32 = 25;
 
 /// The columns both paths write, in this order.
 const COLUMNS: &str = "object_id, batch_id, job_id, category, part, style, q1, pen_mm, spen_mm, \
-                       contact_fingers, caption, seed, init_index, valid, packed";
+                       contact_fingers, caption, seed, init_index, valid, packed, record";
 
 /// One grasp's column values, as both paths bind them.
 struct Row<'a> {
@@ -46,14 +47,40 @@ struct Row<'a> {
     seed: i64,
     index: i64,
     valid: bool,
-    /// [`crate::packed::pack`] of the record.
-    packed: Vec<u8>,
+    record: Stored,
+}
+
+/// The record as it is stored: one of the `packed` and `record` columns, the other NULL.
+enum Stored {
+    Packed(Vec<u8>),
+    Text(String),
+}
+
+impl Stored {
+    fn packed(&self) -> Option<&[u8]> {
+        match self {
+            Self::Packed(bytes) => Some(bytes),
+            Self::Text(_) => None,
+        }
+    }
+
+    fn text(&self) -> Option<&str> {
+        match self {
+            Self::Packed(_) => None,
+            Self::Text(text) => Some(text),
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.packed().map_or_else(|| self.text().map_or(0, str::len), <[u8]>::len)
+    }
 }
 
 /// The column values of `grasps`; a record without an object category takes `default_category`.
 fn rows_of<'a>(
     grasps: &'a [GraspRecord],
     default_category: &'a str,
+    storage: RecordStorage,
 ) -> Result<Vec<Row<'a>>, StoreError> {
     let to_i64 = |v: u64, what: &str| {
         i64::try_from(v).map_err(|_| {
@@ -78,7 +105,13 @@ fn rows_of<'a>(
                 seed: to_i64(g.seed, "seed")?,
                 index: to_i64(g.index, "index")?,
                 valid: v.is_some_and(|v| v.valid),
-                packed: crate::packed::pack(g)?,
+                record: match storage {
+                    RecordStorage::Packed => Stored::Packed(crate::packed::pack(g)?),
+                    RecordStorage::Text => Stored::Text(
+                        serde_json::to_string(g)
+                            .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}")))?,
+                    ),
+                },
             })
         })
         .collect()
@@ -92,6 +125,7 @@ pub(super) async fn insert_grasps(
     batch_id: Uuid,
     job_id: JobId,
     grasps: &[GraspRecord],
+    storage: RecordStorage,
 ) -> Result<u64, StoreError> {
     if grasps.is_empty() {
         return Ok(0);
@@ -102,10 +136,10 @@ pub(super) async fn insert_grasps(
         .await?;
     let Some(category) = category else {
         // Still refuse records that do not fit the columns.
-        rows_of(grasps, "")?;
+        rows_of(grasps, "", storage)?;
         return Ok(0);
     };
-    let rows = rows_of(grasps, &category)?;
+    let rows = rows_of(grasps, &category, storage)?;
 
     sqlx::query("SAVEPOINT grasp_copy").execute(&mut *conn).await?;
     let data = copy_data(object_id, batch_id, job_id, &rows)?;
@@ -236,13 +270,13 @@ fn copy_data(
     job_id: JobId,
     rows: &[Row<'_>],
 ) -> Result<Vec<u8>, StoreError> {
-    let estimate: usize = rows.iter().map(|r| r.packed.len() + r.caption.len() + 256).sum();
+    let estimate: usize = rows.iter().map(|r| r.record.len() + r.caption.len() + 256).sum();
     let mut out = CopyWriter(Vec::with_capacity(estimate + 32));
     out.0.extend_from_slice(b"PGCOPY\n\xff\r\n\0");
     out.i32(0); // flags: no oids
     out.i32(0); // header extension length
     for row in rows {
-        out.i16(15);
+        out.i16(16);
         out.field(object_id.as_bytes())?;
         out.field(batch_id.as_bytes())?;
         out.field(&job_id.to_be_bytes())?;
@@ -260,7 +294,12 @@ fn copy_data(
         out.field(&row.seed.to_be_bytes())?;
         out.field(&row.index.to_be_bytes())?;
         out.field(&[u8::from(row.valid)])?;
-        out.field(&row.packed)?;
+        for value in [row.record.packed(), row.record.text().map(str::as_bytes)] {
+            match value {
+                Some(bytes) => out.field(bytes)?,
+                None => out.i32(-1),
+            }
+        }
     }
     out.i16(-1);
     Ok(out.0)
@@ -329,14 +368,16 @@ async fn insert_skipping_existing(
     let seed: Vec<i64> = rows.iter().map(|r| r.seed).collect();
     let index: Vec<i64> = rows.iter().map(|r| r.index).collect();
     let valid: Vec<bool> = rows.iter().map(|r| r.valid).collect();
-    let packed: Vec<&[u8]> = rows.iter().map(|r| r.packed.as_slice()).collect();
+    let packed: Vec<Option<&[u8]>> = rows.iter().map(|r| r.record.packed()).collect();
+    let record: Vec<Option<&str>> = rows.iter().map(|r| r.record.text()).collect();
     let done = sqlx::query(&format!(
         "INSERT INTO grasps ({COLUMNS})
          SELECT $1, $2, $3, t.c, t.p, t.s, t.q, t.pe, t.sp,
-                string_to_array(t.f, E'\\x1f'), t.cap, t.sd, t.ix, t.v, t.r
+                string_to_array(t.f, E'\\x1f'), t.cap, t.sd, t.ix, t.v, t.b, t.r
          FROM UNNEST($4::text[], $5::text[], $6::text[], $7::float8[], $8::float8[], $9::float8[],
-                     $10::text[], $11::text[], $12::bigint[], $13::bigint[], $14::bool[], $15::bytea[])
-              AS t(c, p, s, q, pe, sp, f, cap, sd, ix, v, r)
+                     $10::text[], $11::text[], $12::bigint[], $13::bigint[], $14::bool[], $15::bytea[],
+                     $16::text[])
+              AS t(c, p, s, q, pe, sp, f, cap, sd, ix, v, b, r)
          ON CONFLICT ON CONSTRAINT grasps_candidate_key DO NOTHING
          RETURNING part, style, q1, pen_mm, spen_mm"
     ))
@@ -355,6 +396,7 @@ async fn insert_skipping_existing(
     .bind(&index)
     .bind(&valid)
     .bind(&packed)
+    .bind(&record)
     .fetch_all(&mut *conn)
     .await?;
     for row in &done {

@@ -10,12 +10,30 @@ pub struct PgStoreConfig {
     /// Claim looks at this many candidates per batch for each job asked, so that concurrent
     /// claimers that skip each other's locked rows still fill their request.
     pub claim_overfetch: u32,
+    /// How new grasp records are stored.
+    pub records: RecordStorage,
 }
 
 impl Default for PgStoreConfig {
     fn default() -> Self {
-        Self { retry: RetryPolicy::default(), claim_overfetch: 4 }
+        Self {
+            retry: RetryPolicy::default(),
+            claim_overfetch: 4,
+            records: RecordStorage::default(),
+        }
     }
+}
+
+/// How new grasp records are stored (migration 0009). Reads serve rows of either kind alike, so
+/// the setting can change at any time; it applies to the rows written after.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum RecordStorage {
+    /// Packed ([`crate::packed`]): a third of the disk and of the bytes ingestion writes; each
+    /// served record's floats are formatted again (~8–9 µs per whole record on a 2-core host).
+    #[default]
+    Packed,
+    /// The record's JSON text: three times the disk, served as stored.
+    Text,
 }
 
 /// [`Store`](crate::Store) and [`ArtifactStore`](crate::ArtifactStore) on PostgreSQL; artifacts
