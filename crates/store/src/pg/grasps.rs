@@ -72,7 +72,10 @@ impl Stored {
     }
 
     fn len(&self) -> usize {
-        self.packed().map_or_else(|| self.text().map_or(0, str::len), <[u8]>::len)
+        match self {
+            Self::Packed(bytes) => bytes.len(),
+            Self::Text(text) => text.len(),
+        }
     }
 }
 
