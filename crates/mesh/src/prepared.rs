@@ -4,6 +4,7 @@
 use std::sync::OnceLock;
 
 use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::accel::Accel;
@@ -261,11 +262,60 @@ impl PreparedObject {
     /// [`Self::closest_point_on_part`] without the inside test that signs it (one query instead
     /// of two). An out-of-range `part` gives the distance to the whole surface.
     pub fn distance_to_part(&self, p: &Point3<f64>, part: usize) -> f64 {
-        let accel = self.accel();
-        match accel.closest_on_part(&self.mesh, p, part) {
+        match self.nearest_point_on_part(p, part) {
             Some(cp) => cp.signed_distance,
-            None => accel.signed_closest(&self.mesh, p).signed_distance.abs(),
+            None => self.accel().signed_closest(&self.mesh, p).signed_distance.abs(),
         }
+    }
+
+    /// A distance grid of one part's surface on the nodes of the object's grid: the distance to
+    /// part `part` (m), negative where the point is inside the object and that part's surface
+    /// is (within one grid spacing) the object's nearest, positive elsewhere, so that near the
+    /// part it is the object's signed distance and away from it the distance to the part.
+    /// Exact at the nodes within `band` of the part (and on a 4× coarser grid), trilinear from
+    /// the coarse grid farther out, as the object's own grid is built. The sign's jump inside
+    /// the object where another part's surface becomes the nearer one is the one place the
+    /// field is not a distance; a fingertip there is inside the object. An out-of-range `part`
+    /// gives the object's own grid.
+    pub fn part_distance_grid(&self, part: usize, band: f64) -> SdfGrid {
+        let object = &self.sdf_grid;
+        if part >= self.parts.len() || object.values.is_empty() {
+            return object.clone();
+        }
+        let h = object.spacing;
+        let exact = |p: &Point3<f64>| {
+            let to_part = self.distance_to_part(p, part);
+            let to_object = object.eval(p);
+            if to_object < 0.0 && to_part <= -to_object + h {
+                -to_part
+            } else {
+                to_part
+            }
+        };
+        let (lo, hi) = (object.origin, object.max_corner());
+        let coarse = SdfGrid::build(lo, hi + Vector3::repeat(4.0 * h), 4.0 * h, |nodes| {
+            nodes.par_iter().map(exact).collect()
+        });
+        let far_limit = band + 4.0 * h * 3f64.sqrt();
+        SdfGrid::build(lo, hi, h, |nodes| {
+            nodes
+                .par_iter()
+                .map(|p| {
+                    let approx = coarse.eval(p);
+                    if approx.abs() > far_limit {
+                        approx
+                    } else {
+                        exact(p)
+                    }
+                })
+                .collect()
+        })
+    }
+
+    /// Closest point on part `part`'s surface, with the *unsigned* distance to it in
+    /// `signed_distance` (one query, no inside test); `None` for an out-of-range part.
+    pub fn nearest_point_on_part(&self, p: &Point3<f64>, part: usize) -> Option<ClosestPoint> {
+        self.accel().closest_on_part(&self.mesh, p, part)
     }
 
     /// The part whose surface is closest to `p`, and the unsigned distance to it, m.

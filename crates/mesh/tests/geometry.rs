@@ -180,6 +180,51 @@ fn closest_point_and_nearest_part_on_two_boxes() {
     assert_eq!(obj.samples_outside_part(left).filter(|s| s.part as usize == left).count(), 0);
 }
 
+/// The part distance grid: near the part it is the object's signed distance, near the other
+/// part it is the distance to the part (not to the nearby surface), and it matches the exact
+/// part distance wherever it is exact.
+#[test]
+fn the_part_distance_grid_measures_to_its_part_only() {
+    let a = cuboid("left", Point3::new(-0.06, 0.0, 0.0), Vector3::new(0.05, 0.05, 0.05));
+    let b = cuboid("right", Point3::new(0.06, 0.0, 0.0), Vector3::new(0.05, 0.05, 0.05));
+    let obj = prepare(loaded(combine(&[a, b])), &test_cfg()).unwrap();
+    let t = obj.transform;
+    let right = obj.part_index("right").unwrap();
+    let grid = obj.part_distance_grid(right, 0.03);
+    assert!(grid.is_consistent());
+    let s = t.scale;
+    let tolerance = 2.0 * grid.spacing;
+    // Above the right box's top face, 1 cm out, and 1 cm inside it: ±1 cm.
+    let above = t.apply(&Point3::new(0.06, 0.0, 0.06));
+    assert!((grid.eval(&above) - 0.01 * s).abs() < tolerance, "{}", grid.eval(&above));
+    let inside = t.apply(&Point3::new(0.06, 0.0, 0.04));
+    assert!((grid.eval(&inside) + 0.01 * s).abs() < tolerance, "{}", grid.eval(&inside));
+    // 1 cm above the left box: the object is 1 cm away, the right part 7.07 cm.
+    let over_left = t.apply(&Point3::new(-0.06, 0.0, 0.06));
+    let to_right = (0.07f64.powi(2) + 0.01f64.powi(2)).sqrt() * s;
+    assert!((obj.signed_distance(&over_left) - 0.01 * s).abs() < 1e-9);
+    assert!(
+        (grid.eval(&over_left) - to_right).abs() < 4.0 * tolerance,
+        "{}",
+        grid.eval(&over_left)
+    );
+    // Grid nodes within the band are the exact part distance.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut checked = 0;
+    for _ in 0..200 {
+        let node = [0, 1, 2].map(|a| rng.gen_range(0..grid.dims[a]));
+        let p = grid.origin
+            + Vector3::new(node[0] as f64, node[1] as f64, node[2] as f64) * grid.spacing;
+        let exact = obj.distance_to_part(&p, right);
+        if exact > 0.02 {
+            continue;
+        }
+        assert!((grid.eval(&p).abs() - exact).abs() < 1e-6, "node {node:?}");
+        checked += 1;
+    }
+    assert!(checked > 0, "some sampled node lies within the band");
+}
+
 #[test]
 fn hole_is_repaired_into_a_closed_surface() {
     let r = 0.1;

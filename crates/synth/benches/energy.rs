@@ -17,13 +17,20 @@ fn bench_energy(c: &mut Criterion) {
     let object = prepare(loaded, &PrepareConfig::default()).expect("the example mug prepares");
     let hand = HandModel::builtin("shadow_right").expect("built-in hand");
     let part = object.part_index("handle").expect("the mug has a handle");
-    let config = SynthConfig::default();
-    for style in [Style::Wrap, Style::Pinch] {
+    let mut to_object = SynthConfig::default();
+    to_object.energy.tips_to_part = false;
+    // The defaults (fingertips measured to the part's exact surface), and the wrap with the
+    // fingertips measured on the object's distance grid instead.
+    for (style, config, label) in [
+        (Style::Wrap, SynthConfig::default(), ""),
+        (Style::Pinch, SynthConfig::default(), ""),
+        (Style::Wrap, to_object, "_tips_on_the_grid"),
+    ] {
         let setup = SynthSetup::new(&object, &hand, part, style, &config).expect("setup");
         let state = to_state(&setup.initial_pose(0, 3));
         let mut problem = setup.problem().expect("problem");
         let mut grad = vec![0.0; state.dim()];
-        c.bench_function(&format!("energy_and_gradient_{style}"), |b| {
+        c.bench_function(&format!("energy_and_gradient_{style}{label}"), |b| {
             b.iter(|| {
                 grad.iter_mut().for_each(|g| *g = 0.0);
                 black_box(problem.terms(black_box(&state), true, Some(&mut grad)))

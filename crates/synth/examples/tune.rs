@@ -68,6 +68,44 @@ fn main() {
             println!("  contact {}: {:.2} mm inside its link's spheres", c.name, inside * 1e3);
         }
     }
+    if std::env::var_os("TUNE_CANONICAL").is_some() {
+        // Where the style's contacts sit in the palm frame at the canonical joints.
+        let pose = dexgrasp_hand::HandPose::new(
+            nalgebra::Isometry3::identity(),
+            hand.canonical_joints(style).to_vec(),
+        );
+        let kin = hand.forward_kinematics(&pose);
+        for c in hand.contact_candidates(style) {
+            let p = kin.point_in_world(c.link, &c.point_in_link);
+            let n = kin.link_in_world[c.link].rotation * c.normal_in_link.into_inner();
+            println!(
+                "  canonical {}: [{:.1} {:.1} {:.1}] mm, normal [{:.2} {:.2} {:.2}]",
+                c.name,
+                p.x * 1e3,
+                p.y * 1e3,
+                p.z * 1e3,
+                n.x,
+                n.y,
+                n.z
+            );
+        }
+        let part = &object.parts[part];
+        println!(
+            "  part {} {:?}: box extents {:.1?} mm",
+            part.name,
+            part.category,
+            (part.obb.extents * 1e3).as_slice()
+        );
+    }
+    let began = Instant::now();
+    let setup =
+        dexgrasp_synth::SynthSetup::new(&object, &hand, part, style, &config).expect("setup");
+    drop(setup);
+    println!(
+        "  set-up (grasp points, barrier, part distance grid {:?}): {:.0} ms",
+        object.sdf_grid().dims,
+        began.elapsed().as_secs_f64() * 1e3
+    );
     let began = Instant::now();
     let candidates =
         synthesize(&object, &hand, part, style, 0..inits, 0, &config).expect("synthesis");
@@ -94,6 +132,98 @@ fn main() {
             }
             let joints: Vec<String> = c.pose.joints.iter().map(|q| format!("{q:.2}")).collect();
             println!("{line} mm; joints {}", joints.join(" "));
+        }
+    }
+    if std::env::var_os("TUNE_OTHER").is_some() {
+        // Where along the part's long axis the palm sits, for candidates that touch another
+        // part and for those that do not, and which links touch it.
+        let box_ = &object.parts[part].obb;
+        let mut touching: BTreeMap<String, usize> = BTreeMap::new();
+        let (mut on, mut off) = (Vec::new(), Vec::new());
+        for (c, q) in candidates.iter().zip(&checks) {
+            let kin = hand.forward_kinematics(&c.pose);
+            let along = (kin.link_in_world[0].translation.vector - box_.center.coords)
+                .dot(&box_.axes[0])
+                * 1e3;
+            if q.touches_other_part {
+                on.push(along);
+                for s in hand.collision_spheres() {
+                    let centre = kin.point_in_world(s.link, &s.center_in_link);
+                    let gap = object.signed_distance(&centre) - s.radius;
+                    if gap < 0.002 && object.nearest_part(&centre).0 != part {
+                        *touching.entry(hand.links()[s.link].name.clone()).or_default() += 1;
+                    }
+                }
+            } else {
+                off.push(along);
+            }
+        }
+        on.sort_by(f64::total_cmp);
+        off.sort_by(f64::total_cmp);
+        let show = |v: &[f64]| v.iter().map(|x| format!("{x:.0}")).collect::<Vec<_>>().join(" ");
+        println!("  palm along the part axis (mm), touching another part: {}", show(&on));
+        println!("  … not touching: {}", show(&off));
+        println!("  spheres touching another part, by link: {touching:?}");
+    }
+    if let Some(n) = std::env::var("TUNE_THUMB").ok().and_then(|v| v.parse::<usize>().ok()) {
+        // What holds each thumb back: its tip's offset to the target part in the palm frame,
+        // and the tightest sphere clearances of its links to the object and to other links.
+        let thumb_links: Vec<usize> = (0..hand.links().len())
+            .filter(|&l| hand.links()[l].finger == dexgrasp_hand::Finger::Thumb)
+            .collect();
+        let tip = hand
+            .contact_candidates(style)
+            .iter()
+            .find(|c| c.finger == dexgrasp_hand::Finger::Thumb)
+            .expect("a thumb contact")
+            .clone();
+        let spheres = hand.collision_spheres();
+        for c in candidates.iter().take(n) {
+            let kin = hand.forward_kinematics(&c.pose);
+            let p = kin.point_in_world(tip.link, &tip.point_in_link);
+            let q = object.closest_point_on_part(&p, part);
+            let palm = kin.link_in_world[0];
+            let off = palm.rotation.inverse() * (q.point - p);
+            let mut object_gap = f64::INFINITY;
+            let mut self_gap = (f64::INFINITY, String::new());
+            for &(a, b) in hand.self_collision_pairs() {
+                let (sa, sb) = (&spheres[a], &spheres[b]);
+                let (ta, tb) = (thumb_links.contains(&sa.link), thumb_links.contains(&sb.link));
+                if ta == tb {
+                    continue;
+                }
+                let gap = (kin.point_in_world(sa.link, &sa.center_in_link)
+                    - kin.point_in_world(sb.link, &sb.center_in_link))
+                .norm()
+                    - sa.radius
+                    - sb.radius;
+                if gap < self_gap.0 {
+                    let other = if ta { sb.link } else { sa.link };
+                    self_gap = (gap, hand.links()[other].name.clone());
+                }
+            }
+            for s in spheres.iter().filter(|s| thumb_links.contains(&s.link)) {
+                let centre = kin.point_in_world(s.link, &s.center_in_link);
+                object_gap = object_gap.min(object.signed_distance(&centre) - s.radius);
+            }
+            let thumb: Vec<String> = thumb_links
+                .iter()
+                .filter_map(|&l| hand.links()[l].joint)
+                .map(|j| format!("{}={:.2}", &hand.joint_names()[j][3..], c.pose.joints[j]))
+                .collect();
+            println!(
+                "  #{} thumb tip {:.1} mm off, to part in palm frame [{:.1} {:.1} {:.1}] mm; joints {}; \
+                 gap to object {:.1} mm, to {} {:.1} mm",
+                c.index,
+                q.signed_distance.abs() * 1e3,
+                off.x * 1e3,
+                off.y * 1e3,
+                off.z * 1e3,
+                thumb.join(" "),
+                object_gap * 1e3,
+                self_gap.1,
+                self_gap.0 * 1e3
+            );
         }
     }
     if std::env::var_os("TUNE_PEN").is_some() {

@@ -46,6 +46,14 @@ pub struct EnergyConfig {
     /// Weight of the self-penetration for pinch grasps (100). Their three fingers stay apart:
     /// the valid hammer-handle pinches have none at 100, and 175 took them from 9 to 6 of 96.
     pub w_spen_pinch: f64,
+    /// How far two non-adjacent links' collision spheres may overlap before `E_spen` counts
+    /// them, metres (each sphere is shrunk by half of it). 0 by default: on 96 hammer-handle
+    /// wraps (`cargo run -p dexgrasp-synth --example tune -- hammer handle wrap 96
+    /// '{"energy":{"tips_to_part":false,"spen_allowance":0.002}}'`), 2 mm frees the thumb,
+    /// which otherwise stops against the index knuckle, and takes the candidates with every
+    /// fingertip within 5 mm from 1 to 17, but the valid grasps keep 0.56 mm of exact
+    /// self-penetration instead of 0.04 mm (16 valid either way; 4 mm: 15 valid, 1.1 mm).
+    pub spen_allowance: f64,
     /// Weight of the contact-direction term (dimensionless).
     pub w_dir: f64,
     /// Weight of the palm term inside `E_dis` for wrap grasps. 10 rather than 1: see
@@ -90,6 +98,19 @@ pub struct EnergyConfig {
     /// `τ_f`: ... and only when every force magnitude is at least this (forces are scaled so the
     /// largest is 1).
     pub tau_f: f64,
+    /// Measure the fingertips' `E_dis` to the target part's surface (a distance grid of that
+    /// part, [`dexgrasp_mesh::PreparedObject::part_distance_grid`], built once per run) rather
+    /// than to the whole object. An extension of the paper, whose `E_dis` measures to the
+    /// object: there a fingertip is drawn to whichever part is nearest, and on the hammer the
+    /// hands drifted along the handle onto the head (part alignment rejected 123 of 288 handle
+    /// wraps). On 288 default candidates each (`cargo run -p dexgrasp-synth --example tune --
+    /// OBJECT PART STYLE 288 '{"energy":{"tips_to_part":false}}'`), off → on: hammer handle wrap
+    /// 33 → 58 valid (11.5 → 20.1 %; part-alignment rejections 123 → 73; mean pen 1.38 → 1.48
+    /// mm), bottle body wrap 15 → 15 (mean pen 0.55 → 0.80 mm over the 15). The exact
+    /// closest-point query per fingertip instead of the grid kept 53 and 17 valid but made an
+    /// energy evaluation 28 % slower; a target clearance of 0.5 or 1 mm off the part changed
+    /// neither yield nor penetration beyond noise.
+    pub tips_to_part: bool,
     /// Re-solve the force QP every this many iterations and hold the forces fixed in between
     /// (BODex re-solves every 5); 1 re-solves every iteration.
     pub fc_resolve_every: u32,
@@ -120,6 +141,7 @@ impl Default for EnergyConfig {
             pen_allowance: 0.002,
             w_spen: 175.0,
             w_spen_pinch: 100.0,
+            spen_allowance: 0.0,
             w_dir: 0.2,
             w_palm: 10.0,
             w_palm_pinch: 1.0,
@@ -129,6 +151,7 @@ impl Default for EnergyConfig {
             tau_fc: 10.0,
             tau_f: 0.0,
             fc_resolve_every: 1,
+            tips_to_part: true,
         }
     }
 }
@@ -211,6 +234,10 @@ pub struct InitConfig {
     pub backoff_max: f64,
     /// Step of the back-off, metres.
     pub backoff_step: f64,
+    /// Joint values (radians, by joint name) that replace the style's canonical configuration
+    /// for this run; joints not named keep the hand's canonical value. Unknown names and values
+    /// outside a joint's limits are refused.
+    pub joints: std::collections::BTreeMap<String, f64>,
 }
 
 impl Default for InitConfig {
@@ -226,6 +253,7 @@ impl Default for InitConfig {
             lid_rotations: 24,
             backoff_max: 0.1,
             backoff_step: 0.002,
+            joints: std::collections::BTreeMap::new(),
         }
     }
 }
@@ -274,6 +302,7 @@ impl SynthConfig {
             ("energy.pen_allowance", e.pen_allowance),
             ("energy.w_spen", e.w_spen),
             ("energy.w_spen_pinch", e.w_spen_pinch),
+            ("energy.spen_allowance", e.spen_allowance),
             ("energy.w_dir", e.w_dir),
             ("energy.w_palm", e.w_palm),
             ("energy.w_palm_pinch", e.w_palm_pinch),

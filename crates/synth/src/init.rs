@@ -146,11 +146,12 @@ fn tangent(v: &Vector3<f64>, n: &Vector3<f64>, fallback: Vector3<f64>) -> Vector
     (v - v.dot(n) * n).try_normalize(1e-6).unwrap_or(fallback)
 }
 
-/// Initial pose `index` for a part: palm pose in the object frame and joints.
+/// Initial pose `index` for a part: palm pose in the object frame and joints (`canonical`
+/// jittered: the style's canonical configuration, with `InitConfig::joints` applied).
 #[allow(clippy::too_many_arguments)]
 pub fn initial_pose(
     hand: &HandModel,
-    style: Style,
+    canonical: &[f64],
     frame: &PalmFrame,
     part: &Part,
     grasp_point: (Point3<f64>, Vector3<f64>),
@@ -204,11 +205,8 @@ pub fn initial_pose(
     let palm_point_in_object = point + normal * retreat + shift;
     let translation = palm_point_in_object.coords - rotation * frame.point_in_palm.coords;
 
-    let mut joints: Vec<f64> = hand
-        .canonical_joints(style)
-        .iter()
-        .map(|q| q + rng.gen_range(-1.0..=1.0) * config.joint_jitter)
-        .collect();
+    let mut joints: Vec<f64> =
+        canonical.iter().map(|q| q + rng.gen_range(-1.0..=1.0) * config.joint_jitter).collect();
     hand.clamp_to_limits(&mut joints);
     HandPose::new(Isometry3::from_parts(Translation3::from(translation), rotation), joints)
 }

@@ -10,7 +10,9 @@
 //! gradient via [`ObjectField::normal_jacobian`] (exact for analytic fields, central differences
 //! of the interpolated gradient over half a grid cell for the SDF grid). The digit
 //! candidates are the "fingertips" of `E_dis` and `E_bar`; the palm candidates carry the palm
-//! term of `E_dis`.
+//! term of `E_dis`. With a [`TargetDistance`] ([`GraspProblem::with_tip_target`]) the
+//! fingertips' `E_dis` measures to the target part's surface instead of the object's; normals,
+//! `E_fc` and `E_pen` keep the whole object's field.
 //!
 //! **Gradient.** Every term's gradient with respect to world points (contacts, sphere centres)
 //! and link-fixed directions (front normals) is pulled back to the parameters
@@ -77,6 +79,13 @@ impl ObjectField for dexgrasp_mesh::SdfGrid {
     }
 }
 
+/// The distance to the surface a style's fingertips are pulled onto in `E_dis` (the target
+/// part's), metres, and its gradient.
+pub trait TargetDistance: Sync {
+    /// Distance at `p` (m; signed or not: `E_dis` takes its absolute value) and its gradient.
+    fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>);
+}
+
 /// The value of every energy term at one pose (each unweighted), and the weighted total.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct EnergyTerms {
@@ -121,14 +130,16 @@ impl EnergyTerms {
 pub struct GraspProblem<'a, F: ObjectField> {
     hand: &'a HandModel,
     field: &'a F,
+    tip_target: Option<&'a dyn TargetDistance>,
     barrier: &'a BarrierField,
     torque_origin: Point3<f64>,
     config: EnergyConfig,
     contacts: Vec<ContactCandidate>,
     is_tip: Vec<bool>,
-    radii: Vec<f64>,
     // Radii less the penetration allowance, for `E_pen`.
     pen_radii: Vec<f64>,
+    // Radii less half the self-penetration allowance, for `E_spen`.
+    spen_radii: Vec<f64>,
     kin: Kinematics,
     pose: HandPose,
     forces: ForceSolution,
@@ -168,13 +179,17 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         Ok(Self {
             hand,
             field,
+            tip_target: None,
             barrier,
             torque_origin,
             config: config.clone(),
             contacts: contacts.to_vec(),
             is_tip: contacts.iter().map(|c| c.finger != Finger::Palm).collect(),
-            radii: spheres.iter().map(|s| s.radius).collect(),
             pen_radii: spheres.iter().map(|s| (s.radius - config.pen_allowance).max(0.0)).collect(),
+            spen_radii: spheres
+                .iter()
+                .map(|s| (s.radius - 0.5 * config.spen_allowance).max(0.0))
+                .collect(),
             kin: Kinematics::with_sizes(n_links, hand.num_joints()),
             pose: HandPose::new(Isometry3::identity(), vec![0.0; hand.num_joints()]),
             forces: ForceSolution::ones(contacts.len()),
@@ -191,6 +206,14 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             d_spen: vec![Vector3::zeros(); spheres.len()],
             d_bar_links: vec![Vector3::zeros(); spheres.len()],
         })
+    }
+
+    /// Measures the fingertips' `E_dis` to `target` (the target part's surface) instead of to
+    /// the whole object: a fingertip is then drawn to the part it should grasp, not to a bigger
+    /// part beside it (the whole object's field still gives the contact normals and `E_pen`).
+    pub fn with_tip_target(mut self, target: &'a dyn TargetDistance) -> Self {
+        self.tip_target = Some(target);
+        self
     }
 
     /// The forces `E_fc` currently uses (refreshed by [`GraspProblem::terms`] when asked).
@@ -265,7 +288,14 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         for i in 0..n {
             let mut d = [Vector3::zeros()];
             if self.is_tip[i] {
-                e_dis += distance_energy(&samples[i..=i], &[], 0.0, 0.0, &mut d, &mut []);
+                let sample = match self.tip_target {
+                    Some(target) => {
+                        let (distance, gradient) = target.distance_with_gradient(&points[i]);
+                        DistanceSample { distance, gradient }
+                    }
+                    None => samples[i],
+                };
+                e_dis += distance_energy(&[sample], &[], 0.0, 0.0, &mut d, &mut []);
                 let mut g_bar = Vector3::zeros();
                 e_bar += self.barrier.eval(&points[i], &mut g_bar);
                 g_points[i] += c.w_bar * g_bar;
@@ -342,8 +372,12 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             if (ca - cb).norm() >= a.reach + b.reach {
                 continue;
             }
-            e_spen +=
-                self_penetration_energy(&self.centers, &self.radii, &group.pairs, &mut self.d_spen);
+            e_spen += self_penetration_energy(
+                &self.centers,
+                &self.spen_radii,
+                &group.pairs,
+                &mut self.d_spen,
+            );
         }
 
         // E_limit.

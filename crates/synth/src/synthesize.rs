@@ -3,7 +3,7 @@
 use std::ops::Range;
 
 use dexgrasp_hand::{HandModel, HandPose, Style};
-use dexgrasp_mesh::PreparedObject;
+use dexgrasp_mesh::{PreparedObject, SdfGrid};
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -12,7 +12,7 @@ use crate::config::SynthConfig;
 use crate::energy::barrier::BarrierField;
 use crate::init::{back_off, grasp_point_candidates, initial_pose, PalmFrame};
 use crate::optim::{minimise, PoseState};
-use crate::problem::{EnergyTerms, GraspProblem};
+use crate::problem::{EnergyTerms, GraspProblem, TargetDistance};
 use crate::rng::pose_rng;
 use crate::SynthError;
 
@@ -39,8 +39,23 @@ pub struct SynthSetup<'a> {
     frame: PalmFrame,
     barrier: BarrierField,
     grasp_points: Vec<(Point3<f64>, Vector3<f64>)>,
+    part_field: Option<PartField>,
+    canonical: Vec<f64>,
     config: SynthConfig,
 }
+
+/// The target part's distance grid, for the fingertips' `E_dis`.
+struct PartField(SdfGrid);
+
+impl TargetDistance for PartField {
+    fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+        self.0.eval_with_gradient(p)
+    }
+}
+
+/// Fingertips within this of the target part get exact distances in its grid, metres; farther
+/// out the grid interpolates a 4× coarser one (as the object's grid does beyond its band).
+const PART_GRID_BAND: f64 = 0.03;
 
 impl<'a> SynthSetup<'a> {
     /// Validates the inputs and builds the barrier field and the grasp-point candidates.
@@ -67,8 +82,39 @@ impl<'a> SynthSetup<'a> {
             object.samples_outside_part(part).map(|s| s.point).collect();
         let barrier = BarrierField::new(&outside, config.energy.barrier_threshold);
         let frame = PalmFrame::new(hand, style);
+        let mut canonical = hand.canonical_joints(style).to_vec();
+        for (name, &value) in &config.init.joints {
+            let joint = hand.joint_index(name).ok_or_else(|| {
+                SynthError::InvalidConfig(format!(
+                    "init.joints names {name:?}, not a joint of {} (joints: {})",
+                    hand.name(),
+                    hand.joint_names().join(", ")
+                ))
+            })?;
+            let (lo, hi) = hand.joint_limits()[joint];
+            if !(value >= lo && value <= hi) {
+                return Err(SynthError::InvalidConfig(format!(
+                    "init.joints.{name} = {value} lies outside the joint's limits [{lo}, {hi}]"
+                )));
+            }
+            canonical[joint] = value;
+        }
         tracing::debug!(part = %target.name, category = target.category.as_str(), "synthesis set up");
-        Ok(Self { object, hand, part, style, frame, barrier, grasp_points, config: config.clone() })
+        Ok(Self {
+            object,
+            hand,
+            part,
+            style,
+            frame,
+            barrier,
+            grasp_points,
+            part_field: config
+                .energy
+                .tips_to_part
+                .then(|| PartField(object.part_distance_grid(part, PART_GRID_BAND))),
+            canonical,
+            config: config.clone(),
+        })
     }
 
     /// The initial pose of `index` for `seed`.
@@ -78,7 +124,7 @@ impl<'a> SynthSetup<'a> {
         let (point, normal) = self.grasp_points[pick];
         let mut pose = initial_pose(
             self.hand,
-            self.style,
+            &self.canonical,
             &self.frame,
             &self.object.parts[self.part],
             (point, normal),
@@ -105,14 +151,18 @@ impl<'a> SynthSetup<'a> {
 
     /// A fresh energy evaluator for this part and style.
     pub fn problem(&self) -> Result<GraspProblem<'_, dexgrasp_mesh::SdfGrid>, SynthError> {
-        GraspProblem::new(
+        let problem = GraspProblem::new(
             self.hand,
             self.hand.contact_candidates(self.style),
             self.object.sdf_grid(),
             &self.barrier,
             self.object.parts[self.part].obb.center,
             &self.config.energy.for_style(self.style),
-        )
+        )?;
+        Ok(match &self.part_field {
+            Some(field) => problem.with_tip_target(field),
+            None => problem,
+        })
     }
 
     /// Optimises initial pose `index` of `seed`.

@@ -252,3 +252,120 @@ fn the_sphere_broad_phase_leaves_pen_and_spen_unchanged() {
         "poses exercise both terms: {active_pen}, {active_spen}"
     );
 }
+
+/// The unsigned distance to a sphere's surface: a "part" the fingertips are drawn to.
+struct SphereSurface {
+    center: Point3<f64>,
+    radius: f64,
+}
+
+impl dexgrasp_synth::TargetDistance for SphereSurface {
+    fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+        let v = p - self.center;
+        let n = v.norm();
+        let d = n - self.radius;
+        (d.abs(), d.signum() * v / n.max(1e-12))
+    }
+}
+
+/// Fingertips measured to a target part and a self-penetration allowance keep the analytic
+/// gradient exact, and the fingertips' distance term is the one to the part.
+#[test]
+fn a_part_target_and_a_self_penetration_allowance_keep_the_gradient_exact() {
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let ball = Ball { center: Point3::new(0.01, -0.02, 0.03), radius: 0.045 };
+    // The target part: a smaller sphere off to one side of the ball.
+    let part = SphereSurface { center: Point3::new(0.03, -0.03, 0.05), radius: 0.02 };
+    let barrier = BarrierField::new(&[], 0.02);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let plain = EnergyConfig::default();
+    let config = EnergyConfig { spen_allowance: 0.002, w_spen: 1.0, ..plain.clone() };
+    for style in [Style::Wrap, Style::Pinch] {
+        let mut to_object = GraspProblem::new(
+            &hand,
+            hand.contact_candidates(style),
+            &ball,
+            &barrier,
+            ball.center,
+            &plain,
+        )
+        .unwrap();
+        let mut to_part = GraspProblem::new(
+            &hand,
+            hand.contact_candidates(style),
+            &ball,
+            &barrier,
+            ball.center,
+            &config,
+        )
+        .unwrap()
+        .with_tip_target(&part);
+        for trial in 0..4 {
+            let state = random_state(&hand, style, &mut rng, &ball);
+            let (a, b) = (to_object.terms(&state, true, None), to_part.terms(&state, true, None));
+            assert_ne!(a.dis, b.dis, "{style} trial {trial}: the tips measure to another surface");
+            check_gradient(&mut to_part, &state, &format!("{style} to the part, trial {trial}"));
+        }
+    }
+    // Without the palm term, E_dis is the sum of the fingertips' distances to the part.
+    let contacts = hand.contact_candidates(Style::Pinch);
+    let state = random_state(&hand, Style::Pinch, &mut rng, &ball);
+    let kin = hand.forward_kinematics(&dexgrasp_synth::to_pose(&state));
+    let tips: Vec<Point3<f64>> = contacts
+        .iter()
+        .filter(|c| c.finger != dexgrasp_hand::Finger::Palm)
+        .map(|c| kin.point_in_world(c.link, &c.point_in_link))
+        .collect();
+    let expected: f64 = tips
+        .iter()
+        .map(|p| {
+            use dexgrasp_synth::TargetDistance;
+            part.distance_with_gradient(p).0.abs()
+        })
+        .sum();
+    let only_tips = EnergyConfig { w_palm: 0.0, w_palm_pinch: 0.0, ..config.clone() };
+    let mut problem = GraspProblem::new(
+        &hand,
+        contacts,
+        &ball,
+        &barrier,
+        ball.center,
+        &only_tips.for_style(Style::Pinch),
+    )
+    .unwrap()
+    .with_tip_target(&part);
+    let dis = problem.terms(&state, true, None).dis;
+    assert!((dis - expected).abs() < 1e-12, "E_dis {dis} vs Σ |d_part| {expected}");
+}
+
+/// The self-penetration allowance: a pair of spheres counts only its overlap beyond it.
+#[test]
+fn the_self_penetration_allowance_discounts_each_overlapping_pair() {
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let ball = Ball { center: Point3::new(0.0, -0.5, 0.0), radius: 0.01 };
+    let barrier = BarrierField::new(&[], 0.02);
+    // A closed fist: many pairs overlap.
+    let joints: Vec<f64> =
+        hand.joint_limits().iter().map(|(lo, hi)| lo + 0.93 * (hi - lo)).collect();
+    let state =
+        PoseState { translation: Vector3::zeros(), rotation: UnitQuaternion::identity(), joints };
+    let allowance = 0.002;
+    let (_, full) = brute_force_pen_spen(&hand, &ball, &state, 0.0);
+    let pose = dexgrasp_synth::to_pose(&state);
+    let kin = hand.forward_kinematics(&pose);
+    let spheres = hand.collision_spheres();
+    let expected: f64 = hand
+        .self_collision_pairs()
+        .iter()
+        .map(|&(a, b)| {
+            let gap = (kin.point_in_world(spheres[a].link, &spheres[a].center_in_link)
+                - kin.point_in_world(spheres[b].link, &spheres[b].center_in_link))
+            .norm();
+            (spheres[a].radius + spheres[b].radius - allowance - gap).max(0.0)
+        })
+        .sum();
+    let config = EnergyConfig { spen_allowance: allowance, ..EnergyConfig::default() };
+    let spen = wrap_on_ball(&hand, &ball, &barrier, &config).terms(&state, true, None).spen;
+    assert!(expected > 0.0 && expected < full, "the allowance discounts some overlap");
+    assert!((spen - expected).abs() < 1e-12, "E_spen {spen} vs brute force {expected}");
+}

@@ -127,3 +127,42 @@ fn bad_inputs_give_typed_errors() {
         .unwrap()
         .is_empty());
 }
+
+/// `init.joints` replaces the canonical value of the joints it names (every initial pose starts
+/// there when the joints are not jittered), and an unknown joint or a value outside the limits
+/// is refused with the name.
+#[test]
+fn init_joints_replace_the_canonical_configuration_and_bad_ones_are_refused() {
+    let object = mug();
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let part = object.part_index("body").unwrap();
+    let mut config = small_config();
+    config.init.joint_jitter = 0.0;
+    let thumb = hand.joint_index("rh_THJ4").unwrap();
+    let default_start = SynthSetup::new(object, &hand, part, Style::Wrap, &config)
+        .unwrap()
+        .initial_pose(3, 0)
+        .joints;
+    assert_eq!(default_start, hand.canonical_joints(Style::Wrap));
+    config.init.joints.insert("rh_THJ4".into(), 0.4);
+    let setup = SynthSetup::new(object, &hand, part, Style::Wrap, &config).unwrap();
+    for index in 0..4 {
+        let joints = setup.initial_pose(3, index).joints;
+        assert_eq!(joints[thumb], 0.4, "pose {index}");
+        let others_unchanged =
+            (0..joints.len()).filter(|&j| j != thumb).all(|j| joints[j] == default_start[j]);
+        assert!(others_unchanged, "pose {index}: only the named joint changes");
+    }
+
+    for (name, value, says) in
+        [("rh_THJ9", 0.1, "rh_THJ9"), ("rh_THJ4", 2.0, "outside the joint's limits")]
+    {
+        let mut bad = small_config();
+        bad.init.joints.insert(name.into(), value);
+        let err = synthesize(object, &hand, part, Style::Wrap, 0..1, 0, &bad).unwrap_err();
+        assert!(
+            matches!(&err, SynthError::InvalidConfig(m) if m.contains(says)),
+            "{name} = {value}: {err}"
+        );
+    }
+}

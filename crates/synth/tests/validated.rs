@@ -64,7 +64,7 @@ fn assert_holds(direction: &str, fresh: &GravityResult) {
 
 #[test]
 fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start() {
-    // 5 of the first 32 default wraps are accepted (measured).
+    // 8 of the first 32 default wraps are accepted (measured with the tune example).
     let results = accepted_wrap_resimulated(
         "hammer",
         examples::hammer(),
@@ -80,13 +80,14 @@ fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start
 
 #[test]
 fn an_accepted_mug_body_wrap_holds_for_the_full_push_in_all_six_directions_from_a_fresh_start() {
-    // One of the first 400 default mug-body wraps is accepted (index 263, measured with
-    // `cargo run -p dexgrasp-synth --example tune -- mug body wrap 400`). It is re-simulated with
+    // 3 of the first 800 default mug-body wraps are accepted (indices 198, 552 and 623, measured
+    // with `TUNE_CONTACTS=800 cargo run -p dexgrasp-synth --example tune -- mug body wrap 800`);
+    // this takes 623 (Q1 0.097, moved at most a few mm and 7°). It is re-simulated with
     // every push run for its whole 2 s (no settled stop), the protocol's own check.
     let mut full = ValidateConfig::default();
     full.sim.settle_checks = 0;
     full.sim.all_directions = true;
-    let results = accepted_wrap_resimulated("mug", examples::mug(), "body", 256..272, &full);
+    let results = accepted_wrap_resimulated("mug", examples::mug(), "body", 616..632, &full);
     for (direction, recorded, fresh) in results {
         assert_holds(direction, &fresh);
         assert!(recorded.ok, "{direction}: {recorded:?}");

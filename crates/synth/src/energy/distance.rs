@@ -1,8 +1,9 @@
 //! `E_dis`, the distance term (DexVLG paper §4.3, appendix A; DexGraspNet eq. 4):
 //! `E_dis = Σ_tips |d(tip)| + w_palm · Σ_palm |d(palm) − d₀|`, with `d` the object's signed
 //! distance (metres, positive outside) and `d₀` the target palm clearance (2 mm by default; see
-//! `EnergyConfig::palm_distance` for why not the paper's 1 cm).
-//! Units: metres.
+//! `EnergyConfig::palm_distance` for why not the paper's 1 cm). By default the fingertips'
+//! `d` is instead the distance to the target part's surface (`EnergyConfig::tips_to_part`; the
+//! caller passes those samples in). Units: metres.
 
 use nalgebra::Vector3;
 
