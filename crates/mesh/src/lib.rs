@@ -41,6 +41,7 @@ pub use load::{
 pub use prepare::{normalisation, prepare, PrepareConfig, MAX_DIAGONAL, MIN_DIAGONAL};
 pub use prepared::{
     ClosestPoint, ConvexPiece, Obb, Part, PartCategory, PreparedObject, SurfaceSample, Transform,
+    PART_GRID_BAND,
 };
 pub use raw::{RawMesh, Repair};
 pub use sdf_grid::SdfGrid;

@@ -205,6 +205,7 @@ pub fn prepare(obj: LoadedObject, cfg: &PrepareConfig) -> Result<PreparedObject,
         samples,
         sdf_grid,
         accel: lock,
+        part_grids: OnceLock::new(),
     })
 }
 

@@ -1,7 +1,7 @@
 //! The prepared object: everything the synthesis and validation stages need, in the
 //! normalised frame, with its distance queries.
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
@@ -182,7 +182,13 @@ pub struct PreparedObject {
     /// Acceleration structures, rebuilt on first use after deserialisation.
     #[serde(skip)]
     pub(crate) accel: OnceLock<Accel>,
+    /// Distance grids of single parts, built on first use ([`Self::part_distance_grid`]).
+    #[serde(skip)]
+    pub(crate) part_grids: OnceLock<Vec<OnceLock<Arc<SdfGrid>>>>,
 }
+
+/// Nodes of a part distance grid within this distance of the part get exact values, metres.
+pub const PART_GRID_BAND: f64 = 0.03;
 
 impl PreparedObject {
     /// Encodes the object with postcard (acceleration structures are not stored).
@@ -272,12 +278,25 @@ impl PreparedObject {
     /// part `part` (m), negative where the point is inside the object and that part's surface
     /// is (within one grid spacing) the object's nearest, positive elsewhere, so that near the
     /// part it is the object's signed distance and away from it the distance to the part.
-    /// Exact at the nodes within `band` of the part (and on a 4× coarser grid), trilinear from
-    /// the coarse grid farther out, as the object's own grid is built. The sign's jump inside
+    /// Exact at the nodes within [`PART_GRID_BAND`] of the part (and on a 4× coarser grid),
+    /// trilinear from the coarse grid farther out, as the object's own grid is built; built on
+    /// first use and kept with the object (a worker's cached object keeps its grids for the
+    /// next shard of the same part). The sign's jump inside
     /// the object where another part's surface becomes the nearer one is the one place the
     /// field is not a distance; a fingertip there is inside the object. An out-of-range `part`
     /// gives the object's own grid.
-    pub fn part_distance_grid(&self, part: usize, band: f64) -> SdfGrid {
+    pub fn part_distance_grid(&self, part: usize) -> Arc<SdfGrid> {
+        let slots = self
+            .part_grids
+            .get_or_init(|| (0..self.parts.len()).map(|_| OnceLock::new()).collect());
+        match slots.get(part) {
+            Some(slot) => slot.get_or_init(|| Arc::new(self.build_part_grid(part))).clone(),
+            None => Arc::new(self.sdf_grid.clone()),
+        }
+    }
+
+    fn build_part_grid(&self, part: usize) -> SdfGrid {
+        let band = PART_GRID_BAND;
         let object = &self.sdf_grid;
         if part >= self.parts.len() || object.values.is_empty() {
             return object.clone();

@@ -190,7 +190,8 @@ fn the_part_distance_grid_measures_to_its_part_only() {
     let obj = prepare(loaded(combine(&[a, b])), &test_cfg()).unwrap();
     let t = obj.transform;
     let right = obj.part_index("right").unwrap();
-    let grid = obj.part_distance_grid(right, 0.03);
+    let grid = obj.part_distance_grid(right);
+    assert!(std::sync::Arc::ptr_eq(&grid, &obj.part_distance_grid(right)), "built once");
     assert!(grid.is_consistent());
     let s = t.scale;
     let tolerance = 2.0 * grid.spacing;

@@ -1,6 +1,7 @@
 //! The public entry point: a shard of initial-pose indices in, optimised candidates out.
 
 use std::ops::Range;
+use std::sync::Arc;
 
 use dexgrasp_hand::{HandModel, HandPose, Style};
 use dexgrasp_mesh::{PreparedObject, SdfGrid};
@@ -45,17 +46,13 @@ pub struct SynthSetup<'a> {
 }
 
 /// The target part's distance grid, for the fingertips' `E_dis`.
-struct PartField(SdfGrid);
+struct PartField(Arc<SdfGrid>);
 
 impl TargetDistance for PartField {
     fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
         self.0.eval_with_gradient(p)
     }
 }
-
-/// Fingertips within this of the target part get exact distances in its grid, metres; farther
-/// out the grid interpolates a 4× coarser one (as the object's grid does beyond its band).
-const PART_GRID_BAND: f64 = 0.03;
 
 impl<'a> SynthSetup<'a> {
     /// Validates the inputs and builds the barrier field and the grasp-point candidates.
@@ -111,7 +108,7 @@ impl<'a> SynthSetup<'a> {
             part_field: config
                 .energy
                 .tips_to_part
-                .then(|| PartField(object.part_distance_grid(part, PART_GRID_BAND))),
+                .then(|| PartField(object.part_distance_grid(part))),
             canonical,
             config: config.clone(),
         })
