@@ -99,7 +99,7 @@ pub struct EnergyConfig {
     /// largest is 1).
     pub tau_f: f64,
     /// Measure the fingertips' `E_dis` to the target part's surface (a distance grid of that
-    /// part, [`dexgrasp_mesh::PreparedObject::part_distance_grid`], built once per run) rather
+    /// part, [`dexgrasp_mesh::PreparedObject::part_distance_grid`], built once per object) rather
     /// than to the whole object. An extension of the paper, whose `E_dis` measures to the
     /// object: there a fingertip is drawn to whichever part is nearest, and on the hammer the
     /// hands drifted along the handle onto the head (part alignment rejected 123 of 288 handle
