@@ -209,9 +209,7 @@ pub fn prepare(obj: LoadedObject, cfg: &PrepareConfig) -> Result<PreparedObject,
     })
 }
 
-/// Fills the grid: exact values on a 4× coarser grid, then exact values at every fine node of a
-/// coarse cell that may lie within `sdf_exact_band` of the surface, trilinear from the coarse
-/// grid elsewhere.
+/// Fills the object's grid (see [`banded_grid`], with `sdf_exact_band`).
 fn build_grid(mesh: &RawMesh, accel: &Accel, cfg: &PrepareConfig) -> SdfGrid {
     let (lo, hi) = mesh.bounds().unwrap_or((Point3::origin(), Point3::origin()));
     let margin = Vector3::repeat(cfg.sdf_margin);
@@ -223,12 +221,24 @@ fn build_grid(mesh: &RawMesh, accel: &Accel, cfg: &PrepareConfig) -> SdfGrid {
         spacing *= 1.1;
     }
     let exact = |p: &Point3<f64>| accel.signed_closest(mesh, p).signed_distance;
+    banded_grid(lo, hi, spacing, cfg.sdf_exact_band, exact)
+}
+
+/// A distance grid over `[lo, hi]` with node spacing `spacing`: `exact` on a 4× coarser grid,
+/// then `exact` at every node that may lie within `band` of the zero set, trilinear from the
+/// coarse grid elsewhere. A node is far when the coarse value exceeds band + one coarse-cell
+/// diagonal (a distance is 1-Lipschitz and the coarse interpolant is within one diagonal of it).
+pub(crate) fn banded_grid(
+    lo: Point3<f64>,
+    hi: Point3<f64>,
+    spacing: f64,
+    band: f64,
+    exact: impl Fn(&Point3<f64>) -> f64 + Sync,
+) -> SdfGrid {
     let coarse = SdfGrid::build(lo, hi + Vector3::repeat(4.0 * spacing), 4.0 * spacing, |nodes| {
-        nodes.par_iter().map(exact).collect()
+        nodes.par_iter().map(&exact).collect()
     });
-    // A coarse cell is far when every corner is beyond band + cell diagonal (1-Lipschitz).
-    // The coarse interpolant is within one coarse-cell diagonal of the true value.
-    let far_limit = cfg.sdf_exact_band + 4.0 * spacing * 3f64.sqrt();
+    let far_limit = band + 4.0 * spacing * 3f64.sqrt();
     SdfGrid::build(lo, hi, spacing, |nodes| {
         nodes
             .par_iter()

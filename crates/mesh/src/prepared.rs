@@ -4,7 +4,6 @@
 use std::sync::{Arc, OnceLock};
 
 use nalgebra::{Point3, Vector3};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::accel::Accel;
@@ -296,7 +295,6 @@ impl PreparedObject {
     }
 
     fn build_part_grid(&self, part: usize) -> SdfGrid {
-        let band = PART_GRID_BAND;
         let object = &self.sdf_grid;
         if part >= self.parts.len() || object.values.is_empty() {
             return object.clone();
@@ -311,24 +309,7 @@ impl PreparedObject {
                 to_part
             }
         };
-        let (lo, hi) = (object.origin, object.max_corner());
-        let coarse = SdfGrid::build(lo, hi + Vector3::repeat(4.0 * h), 4.0 * h, |nodes| {
-            nodes.par_iter().map(exact).collect()
-        });
-        let far_limit = band + 4.0 * h * 3f64.sqrt();
-        SdfGrid::build(lo, hi, h, |nodes| {
-            nodes
-                .par_iter()
-                .map(|p| {
-                    let approx = coarse.eval(p);
-                    if approx.abs() > far_limit {
-                        approx
-                    } else {
-                        exact(p)
-                    }
-                })
-                .collect()
-        })
+        crate::prepare::banded_grid(object.origin, object.max_corner(), h, PART_GRID_BAND, exact)
     }
 
     /// Closest point on part `part`'s surface, with the *unsigned* distance to it in

@@ -123,15 +123,7 @@ fn total_gradient_matches_central_differences_on_a_ball() {
                     EnergyConfig { w_dis: 0.0, w_reg: 0.0, w_bar: 1e4, w_bar_links: 1e4, ..config };
             }
             let barrier = BarrierField::new(&others, config.barrier_threshold);
-            let mut problem = GraspProblem::new(
-                &hand,
-                hand.contact_candidates(style),
-                &ball,
-                &barrier,
-                ball.center,
-                &config,
-            )
-            .unwrap();
+            let mut problem = on_ball(&hand, style, &ball, &barrier, &config);
             for trial in 0..4 {
                 let state = random_state(&hand, style, &mut rng, &ball);
                 links_barrier_active |= problem.terms(&state, true, None).bar_links > 0.0;
@@ -147,6 +139,18 @@ fn total_gradient_matches_central_differences_on_a_ball() {
     assert!(links_barrier_active, "some pose brings a link within the barrier threshold");
 }
 
+/// A `style` grasp's energy on `ball`, torques about its centre.
+fn on_ball<'a>(
+    hand: &'a HandModel,
+    style: Style,
+    ball: &'a Ball,
+    barrier: &'a BarrierField,
+    config: &EnergyConfig,
+) -> GraspProblem<'a, Ball> {
+    GraspProblem::new(hand, hand.contact_candidates(style), ball, barrier, ball.center, config)
+        .unwrap()
+}
+
 /// A wrap grasp's energy on `ball`, torques about its centre.
 fn wrap_on_ball<'a>(
     hand: &'a HandModel,
@@ -154,15 +158,7 @@ fn wrap_on_ball<'a>(
     barrier: &'a BarrierField,
     config: &EnergyConfig,
 ) -> GraspProblem<'a, Ball> {
-    GraspProblem::new(
-        hand,
-        hand.contact_candidates(Style::Wrap),
-        ball,
-        barrier,
-        ball.center,
-        config,
-    )
-    .unwrap()
+    on_ball(hand, Style::Wrap, ball, barrier, config)
 }
 
 #[test]
@@ -281,25 +277,8 @@ fn a_part_target_and_a_self_penetration_allowance_keep_the_gradient_exact() {
     let plain = EnergyConfig::default();
     let config = EnergyConfig { spen_allowance: 0.002, w_spen: 1.0, ..plain.clone() };
     for style in [Style::Wrap, Style::Pinch] {
-        let mut to_object = GraspProblem::new(
-            &hand,
-            hand.contact_candidates(style),
-            &ball,
-            &barrier,
-            ball.center,
-            &plain,
-        )
-        .unwrap();
-        let mut to_part = GraspProblem::new(
-            &hand,
-            hand.contact_candidates(style),
-            &ball,
-            &barrier,
-            ball.center,
-            &config,
-        )
-        .unwrap()
-        .with_tip_target(&part);
+        let mut to_object = on_ball(&hand, style, &ball, &barrier, &plain);
+        let mut to_part = on_ball(&hand, style, &ball, &barrier, &config).with_tip_target(&part);
         for trial in 0..4 {
             let state = random_state(&hand, style, &mut rng, &ball);
             let (a, b) = (to_object.terms(&state, true, None), to_part.terms(&state, true, None));
@@ -324,16 +303,9 @@ fn a_part_target_and_a_self_penetration_allowance_keep_the_gradient_exact() {
         })
         .sum();
     let only_tips = EnergyConfig { w_palm: 0.0, w_palm_pinch: 0.0, ..config.clone() };
-    let mut problem = GraspProblem::new(
-        &hand,
-        contacts,
-        &ball,
-        &barrier,
-        ball.center,
-        &only_tips.for_style(Style::Pinch),
-    )
-    .unwrap()
-    .with_tip_target(&part);
+    let mut problem =
+        on_ball(&hand, Style::Pinch, &ball, &barrier, &only_tips.for_style(Style::Pinch))
+            .with_tip_target(&part);
     let dis = problem.terms(&state, true, None).dis;
     assert!((dis - expected).abs() < 1e-12, "E_dis {dis} vs Σ |d_part| {expected}");
 }
