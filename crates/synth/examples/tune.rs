@@ -3,6 +3,13 @@
 //!
 //! `cargo run --release -p dexgrasp-synth --example tune -- OBJECT PART STYLE [INITS] [CONFIG_JSON]`
 //! e.g. `… --example tune -- mug handle wrap 64 '{"optim":{"iterations":300}}'`
+//!
+//! Diagnostics by environment variable: `TUNE_CONTACTS=N` (contact distances and joints, then
+//! validation metrics, of the first N), `TUNE_THUMB=N` (what holds each of the first N thumbs
+//! back), `TUNE_OTHER=1` (palm positions along the part of candidates touching another part, of
+//! the rest and of the valid ones; which links touch), `TUNE_CANONICAL=1` (the canonical
+//! contacts in the palm frame, the part's box), `TUNE_PEN=1` (deepest spheres, exact vs grid),
+//! `TUNE_SPHERES=1`, `TUNE_HULLS=1`, and `TUNE_VALIDATE=JSON` (a validation configuration).
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -294,6 +301,22 @@ fn main() {
                 g.join(" ")
             );
         }
+    }
+    if std::env::var_os("TUNE_OTHER").is_some() {
+        // Where along the part's long axis the valid grasps' palms sit.
+        let box_ = &object.parts[part].obb;
+        let mut along: Vec<f64> = candidates
+            .iter()
+            .zip(&records)
+            .filter(|(_, r)| r.validation.as_ref().is_some_and(|v| v.valid))
+            .map(|(c, _)| {
+                let palm = hand.forward_kinematics(&c.pose).link_in_world[0].translation.vector;
+                (palm - box_.center.coords).dot(&box_.axes[0]) * 1e3
+            })
+            .collect();
+        along.sort_by(f64::total_cmp);
+        let shown: Vec<String> = along.iter().map(|x| format!("{x:.0}")).collect();
+        println!("  valid palms along the part axis (mm): {}", shown.join(" "));
     }
     let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
     let mut valid = 0;
