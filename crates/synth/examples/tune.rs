@@ -129,6 +129,27 @@ fn main() {
         median(checks.iter().map(|q| q.max_tip_distance * 1e3).collect()),
         median(checks.iter().map(|q| q.max_penetration * 1e3).collect())
     );
+    {
+        // How many candidates have each fingertip within the quick check's 5 mm of the part.
+        let mut line = String::from("  tips within 5 mm of the part:");
+        for k in hand
+            .contact_candidates(style)
+            .iter()
+            .filter(|k| k.finger != dexgrasp_hand::Finger::Palm)
+        {
+            let near = candidates
+                .iter()
+                .filter(|c| {
+                    let kin = hand.forward_kinematics(&c.pose);
+                    let p = kin.point_in_world(k.link, &k.point_in_link);
+                    object.closest_point_on_part(&p, part).signed_distance.abs()
+                        <= dexgrasp_synth::quality::TIP_DISTANCE
+                })
+                .count();
+            line.push_str(&format!(" {} {near}", k.name));
+        }
+        println!("{line}");
+    }
     if std::env::var_os("TUNE_CONTACTS").is_some() {
         for c in candidates.iter().take(6) {
             let kin = hand.forward_kinematics(&c.pose);
