@@ -280,10 +280,9 @@ impl PreparedObject {
     /// Exact at the nodes within [`PART_GRID_BAND`] of the part (and on a 4× coarser grid),
     /// trilinear from the coarse grid farther out, as the object's own grid is built; built on
     /// first use and kept with the object (a worker's cached object keeps its grids for the
-    /// next shard of the same part). The sign's jump inside
-    /// the object where another part's surface becomes the nearer one is the one place the
-    /// field is not a distance; a fingertip there is inside the object. An out-of-range `part`
-    /// gives the object's own grid.
+    /// next shard of the same part). The sign's jump inside the object, where another part's
+    /// surface becomes the nearer one, is the one place the field is not a distance; a
+    /// fingertip there is inside the object. An out-of-range `part` gives the object's own grid.
     pub fn part_distance_grid(&self, part: usize) -> Arc<SdfGrid> {
         let slots = self
             .part_grids
