@@ -98,10 +98,11 @@ fn main() {
         }
         let part = &object.parts[part];
         println!(
-            "  part {} {:?}: box extents {:.1?} mm",
+            "  part {} {:?}: box extents {:.1?} mm, long axis {:.2?}",
             part.name,
             part.category,
-            (part.obb.extents * 1e3).as_slice()
+            (part.obb.extents * 1e3).as_slice(),
+            part.obb.axes[0].as_slice()
         );
     }
     let began = Instant::now();
