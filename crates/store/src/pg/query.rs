@@ -98,14 +98,15 @@ impl PgStore {
         rows.iter()
             .map(|row| {
                 let id: i64 = row.try_get(0)?;
-                let corrupt = |e: StoreError| StoreError::Corrupt(format!("grasp {id}: {e}"));
+                let corrupt =
+                    |e: &dyn std::fmt::Display| StoreError::Corrupt(format!("grasp {id}: {e}"));
                 // Packed, or JSON text in rows stored before migration 0009.
                 let record = match row.try_get::<Option<&[u8]>, _>(1)? {
-                    Some(packed) => crate::packed::unpack(packed).map_err(corrupt)?,
+                    Some(packed) => crate::packed::unpack(packed).map_err(|e| corrupt(&e))?,
                     None => {
                         let text: Option<&str> = row.try_get(2)?;
-                        serde_json::from_str(text.unwrap_or_default())
-                            .map_err(|e| StoreError::Corrupt(format!("grasp {id}: {e}")))?
+                        let text = text.ok_or_else(|| corrupt(&"no record"))?;
+                        serde_json::from_str(text).map_err(|e| corrupt(&e))?
                     }
                 };
                 Ok(StoredGrasp { id, object_id, record })
