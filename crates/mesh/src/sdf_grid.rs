@@ -65,24 +65,41 @@ impl SdfGrid {
             ) * self.spacing
     }
 
-    #[inline]
-    fn at(&self, i: usize, j: usize, k: usize) -> f64 {
-        f64::from(self.values[i + self.dims[0] * (j + self.dims[1] * k)])
-    }
-
     /// Signed distance at `p`, m (trilinear inside the grid, see the module doc outside).
     pub fn eval(&self, p: &Point3<f64>) -> f64 {
         self.eval_with_gradient(p).0
     }
 
     /// Signed distance at `p` and the exact gradient of the interpolant (unit-free).
+    ///
+    /// The hot path of synthesis (a few hundred calls per energy evaluation), written per axis
+    /// with the same floating-point operations as the plain formula (clamp to the box, cell by
+    /// `floor`, trilinear weights), so its results are the same to the bit (test
+    /// `fast_evaluation_matches_the_plain_formula_bit_for_bit`): the cell comes from an `i64`
+    /// truncation instead of `f64::floor` (a library call on baseline x86-64; the same for the
+    /// non-negative offsets of a clamped point, a NaN lands in cell 0 either way), integers
+    /// convert through `i64`, and the eight corners are read from one slice.
     pub fn eval_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
         if self.values.is_empty() {
             return (f64::INFINITY, Vector3::zeros());
         }
-        let q = p.coords.sup(&self.origin.coords).inf(&self.max_corner().coords);
-        let d = p.coords - q;
-        let (v, mut g) = self.trilinear(&Point3::from(q));
+        let mut q = [0.0f64; 3];
+        let mut d = Vector3::zeros();
+        let mut base = [0usize; 3];
+        let mut t = [0.0f64; 3];
+        for a in 0..3 {
+            let cells = self.dims[a] as i64 - 1;
+            let max = self.origin[a] + (cells as f64) * self.spacing;
+            q[a] = p[a].max(self.origin[a]).min(max);
+            d[a] = p[a] - q[a];
+            let rel = (q[a] - self.origin[a]) / self.spacing;
+            // `as` saturates and maps NaN to 0; the clamp puts a point on the far face in the
+            // last cell, as clamping the floor does.
+            let c = (rel as i64).clamp(0, cells - 1);
+            base[a] = c as usize;
+            t[a] = (rel - c as f64).clamp(0.0, 1.0);
+        }
+        let (v, mut g) = self.trilinear(base, t);
         let dn = d.norm();
         if dn > 0.0 {
             // f(p) = v(clamp(p)) + |p − clamp(p)|: along clamped axes the interpolant is
@@ -98,26 +115,25 @@ impl SdfGrid {
         }
     }
 
-    /// Trilinear interpolation and its gradient at a point inside the grid box.
-    fn trilinear(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
-        let rel = (p - self.origin) / self.spacing;
-        let mut base = [0usize; 3];
-        let mut t = [0.0f64; 3];
-        for a in 0..3 {
-            let cells = self.dims[a] - 1;
-            let c = rel[a].floor().clamp(0.0, (cells - 1) as f64);
-            base[a] = c as usize;
-            t[a] = (rel[a] - c).clamp(0.0, 1.0);
-        }
+    /// Trilinear interpolation and its gradient in cell `base` at the weights `t` (each in
+    /// `[0, 1]`).
+    #[inline]
+    fn trilinear(&self, base: [usize; 3], t: [f64; 3]) -> (f64, Vector3<f64>) {
         let [i, j, k] = base;
-        let c000 = self.at(i, j, k);
-        let c100 = self.at(i + 1, j, k);
-        let c010 = self.at(i, j + 1, k);
-        let c110 = self.at(i + 1, j + 1, k);
-        let c001 = self.at(i, j, k + 1);
-        let c101 = self.at(i + 1, j, k + 1);
-        let c011 = self.at(i, j + 1, k + 1);
-        let c111 = self.at(i + 1, j + 1, k + 1);
+        // Strides of one node along y and z.
+        let sy = self.dims[0];
+        let sz = self.dims[0] * self.dims[1];
+        let first = i + sy * (j + self.dims[1] * k);
+        let v = &self.values[first..=first + sz + sy + 1];
+        let at = |offset: usize| f64::from(v[offset]);
+        let c000 = at(0);
+        let c100 = at(1);
+        let c010 = at(sy);
+        let c110 = at(sy + 1);
+        let c001 = at(sz);
+        let c101 = at(sz + 1);
+        let c011 = at(sz + sy);
+        let c111 = at(sz + sy + 1);
         let [tx, ty, tz] = t;
         let c00 = c000 + (c100 - c000) * tx;
         let c10 = c010 + (c110 - c010) * tx;
@@ -132,5 +148,101 @@ impl SdfGrid {
         let dy = (c10 - c00) * (1.0 - tz) + (c11 - c01) * tz;
         let dz = c1 - c0;
         (v, Vector3::new(dx, dy, dz) / self.spacing)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The evaluation written plainly (clamp with nalgebra, `floor`, corners by index): what
+    /// [`SdfGrid::eval_with_gradient`] must reproduce exactly.
+    fn plain(grid: &SdfGrid, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+        let q = p.coords.sup(&grid.origin.coords).inf(&grid.max_corner().coords);
+        let d = p.coords - q;
+        let rel = (q - grid.origin.coords) / grid.spacing;
+        let mut base = [0usize; 3];
+        let mut t = [0.0f64; 3];
+        for a in 0..3 {
+            let cells = grid.dims[a] - 1;
+            let c = rel[a].floor().clamp(0.0, (cells - 1) as f64);
+            base[a] = c as usize;
+            t[a] = (rel[a] - c).clamp(0.0, 1.0);
+        }
+        let at = |i: usize, j: usize, k: usize| {
+            f64::from(grid.values[i + grid.dims[0] * (j + grid.dims[1] * k)])
+        };
+        let [i, j, k] = base;
+        let [tx, ty, tz] = t;
+        let (c000, c100, c010, c110) =
+            (at(i, j, k), at(i + 1, j, k), at(i, j + 1, k), at(i + 1, j + 1, k));
+        let (c001, c101, c011, c111) =
+            (at(i, j, k + 1), at(i + 1, j, k + 1), at(i, j + 1, k + 1), at(i + 1, j + 1, k + 1));
+        let c00 = c000 + (c100 - c000) * tx;
+        let c10 = c010 + (c110 - c010) * tx;
+        let c01 = c001 + (c101 - c001) * tx;
+        let c11 = c011 + (c111 - c011) * tx;
+        let c0 = c00 + (c10 - c00) * ty;
+        let c1 = c01 + (c11 - c01) * ty;
+        let v = c0 + (c1 - c0) * tz;
+        let dx = ((c100 - c000) * (1.0 - ty) + (c110 - c010) * ty) * (1.0 - tz)
+            + ((c101 - c001) * (1.0 - ty) + (c111 - c011) * ty) * tz;
+        let dy = (c10 - c00) * (1.0 - tz) + (c11 - c01) * tz;
+        let dz = c1 - c0;
+        let mut g = Vector3::new(dx, dy, dz) / grid.spacing;
+        let dn = d.norm();
+        if dn > 0.0 {
+            for a in 0..3 {
+                if d[a] != 0.0 {
+                    g[a] = d[a] / dn;
+                }
+            }
+            (v + dn, g)
+        } else {
+            (v, g)
+        }
+    }
+
+    /// Equal to the bit, any NaN counting as equal to any other.
+    fn same_bits(a: (f64, Vector3<f64>), b: (f64, Vector3<f64>)) -> bool {
+        let eq = |x: f64, y: f64| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan());
+        eq(a.0, b.0) && (0..3).all(|k| eq(a.1[k], b.1[k]))
+    }
+
+    #[test]
+    fn fast_evaluation_matches_the_plain_formula_bit_for_bit() {
+        // A ball's distance on an uneven grid (7 × 5 × 9 nodes, 3 mm apart).
+        let lo = Point3::new(-0.01, -0.004, -0.012);
+        let grid = SdfGrid::build(lo, lo + Vector3::new(0.018, 0.012, 0.024), 0.003, |nodes| {
+            nodes.iter().map(|n| n.coords.norm() - 0.006).collect()
+        });
+        assert_eq!(grid.dims, [7, 5, 9]);
+        let max = grid.max_corner();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut points: Vec<Point3<f64>> = (0..20_000)
+            .map(|_| {
+                // Inside, on and well outside the box.
+                Point3::from(Vector3::from_fn(|a, _| {
+                    let span = max[a] - lo[a];
+                    lo[a] + span * rng.gen_range(-0.6..1.6)
+                }))
+            })
+            .collect();
+        // Nodes, faces, corners and non-finite coordinates.
+        points.extend([
+            lo,
+            max,
+            Point3::new(lo.x, max.y, 0.0),
+            Point3::new(0.0, 0.0, max.z),
+            Point3::new(lo.x + 0.003, lo.y + 0.006, lo.z + 0.009),
+            Point3::new(f64::NAN, 0.0, 0.0),
+            Point3::new(0.0, f64::INFINITY, 0.0),
+            Point3::new(0.0, 0.0, f64::NEG_INFINITY),
+        ]);
+        for p in &points {
+            let (fast, reference) = (grid.eval_with_gradient(p), plain(&grid, p));
+            assert!(same_bits(fast, reference), "at {p:?}: {fast:?} vs {reference:?}");
+        }
     }
 }
