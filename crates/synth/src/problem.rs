@@ -147,6 +147,8 @@ pub struct GraspProblem<'a, F: ObjectField> {
     link_force: Vec<Vector3<f64>>,
     link_moment: Vec<Vector3<f64>>,
     centers: Vec<Point3<f64>>,
+    // World position of each link's bound centre (`LinkBound::center_in_link`).
+    link_centers: Vec<Point3<f64>>,
     center_samples: Vec<DistanceSample>,
     // Broad phase (exact, see `LinkBound`): per-link bounds of the spheres, and the
     // self-collision pairs grouped by link pair.
@@ -198,6 +200,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             link_bounds: link_bounds(hand, config.pen_allowance),
             spen_groups: spen_groups(hand),
             centers: vec![Point3::origin(); spheres.len()],
+            link_centers: vec![Point3::origin(); n_links],
             center_samples: vec![
                 DistanceSample { distance: 0.0, gradient: Vector3::zeros() };
                 spheres.len()
@@ -337,10 +340,14 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         for (link, bound) in self.link_bounds.iter().enumerate() {
             let Some(bound) = bound else { continue };
             let center = self.kin.link_in_world[link] * bound.center_in_link;
+            self.link_centers[link] = center;
             let link_distance = self.field.distance_with_gradient(&center).0;
             let clear = link_distance >= bound.clear_distance;
-            for &k in &bound.spheres {
-                self.center_samples[k] = if clear {
+            for (&k, &spread) in bound.spheres.iter().zip(&bound.sphere_spreads) {
+                // Per sphere, as for the whole link: `d(c_k) ≥ d(C) − L·|c_k − C|`, so a
+                // sphere whose bound clears its (allowance-reduced) radius has no `E_pen` term.
+                let sphere_clear = link_distance - spread - PEN_CULL_MARGIN >= self.pen_radii[k];
+                self.center_samples[k] = if clear || sphere_clear {
                     DistanceSample { distance: f64::INFINITY, gradient: Vector3::zeros() }
                 } else {
                     let (distance, gradient) = self.field.distance_with_gradient(&self.centers[k]);
@@ -367,17 +374,28 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             else {
                 continue;
             };
-            let ca = self.kin.link_in_world[group.links.0] * a.center_in_link;
-            let cb = self.kin.link_in_world[group.links.1] * b.center_in_link;
-            if (ca - cb).norm() >= a.reach + b.reach {
+            // The bound centres of this evaluation, from the `E_pen` loop above.
+            let (ca, cb) = (self.link_centers[group.links.0], self.link_centers[group.links.1]);
+            let apart = a.reach + b.reach + SPEN_CULL_MARGIN;
+            if (ca - cb).norm_squared() >= apart * apart {
                 continue;
             }
-            e_spen += self_penetration_energy(
-                &self.centers,
-                &self.spen_radii,
-                &group.pairs,
-                &mut self.d_spen,
-            );
+            // Narrower, still exact: a sphere of the first link clear of the second link's
+            // whole bound overlaps none of its spheres, so its row of pairs is skipped (the
+            // pairs skipped are exactly ones `self_penetration_energy` would pass over).
+            for row in &group.rows {
+                let center = &self.centers[row.first];
+                let clear = self.spen_radii[row.first] + b.reach + SPEN_CULL_MARGIN;
+                if (center - cb).norm_squared() >= clear * clear {
+                    continue;
+                }
+                e_spen += self_penetration_energy(
+                    &self.centers,
+                    &self.spen_radii,
+                    &group.pairs[row.pairs.clone()],
+                    &mut self.d_spen,
+                );
+            }
         }
 
         // E_limit.
@@ -481,7 +499,14 @@ struct LinkBound {
     /// `max_k L·|c_k − C|`: no centre of the link is closer to the object than `d(C) − spread`.
     spread: f64,
     spheres: Vec<usize>,
+    /// `L·|c_k − C|` of each of `spheres`.
+    sphere_spreads: Vec<f64>,
 }
+
+/// Slack of the per-sphere `E_pen` cull (m): covers the grid's `f32` node values, whose
+/// rounding can let the interpolant's slope exceed [`FIELD_LIPSCHITZ`] by ~1e-5 over a
+/// link's few centimetres, so a culled sphere is one whose exact term is 0 too.
+const PEN_CULL_MARGIN: f64 = 1e-6;
 
 fn link_bounds(hand: &HandModel, allowance: f64) -> Vec<Option<LinkBound>> {
     let spheres = hand.collision_spheres();
@@ -498,11 +523,13 @@ fn link_bounds(hand: &HandModel, allowance: f64) -> Vec<Option<LinkBound>> {
             let mut reach: f64 = 0.0;
             let mut clear: f64 = f64::NEG_INFINITY;
             let mut spread: f64 = 0.0;
+            let mut sphere_spreads = Vec::with_capacity(own.len());
             for &k in &own {
                 let offset = (spheres[k].center_in_link - center_in_link).norm();
                 reach = reach.max(offset + spheres[k].radius);
                 clear = clear.max(FIELD_LIPSCHITZ * offset + spheres[k].radius);
                 spread = spread.max(FIELD_LIPSCHITZ * offset);
+                sphere_spreads.push(FIELD_LIPSCHITZ * offset);
             }
             Some(LinkBound {
                 center_in_link,
@@ -510,16 +537,32 @@ fn link_bounds(hand: &HandModel, allowance: f64) -> Vec<Option<LinkBound>> {
                 clear_distance: clear - allowance,
                 spread,
                 spheres: own,
+                sphere_spreads,
             })
         })
         .collect()
 }
 
-/// The hand's self-collision sphere pairs of one link pair.
+/// Slack of the self-collision culls (m): a link pair or a row is skipped only when the bounds
+/// clear each other by this much more, far beyond rounding, so a skipped pair is one whose
+/// overlap test would have failed in floating point too.
+const SPEN_CULL_MARGIN: f64 = 1e-9;
+
+/// The hand's self-collision sphere pairs of one link pair, ordered so that each sphere of the
+/// first link (`links.0`) has its pairs in one run, `rows`.
 #[derive(Debug, Clone)]
 struct SpenGroup {
     links: (usize, usize),
     pairs: Vec<(usize, usize)>,
+    rows: Vec<SpenRow>,
+}
+
+/// The pairs `pairs[range]` of a [`SpenGroup`] that share their sphere `first` on the group's
+/// first link.
+#[derive(Debug, Clone)]
+struct SpenRow {
+    first: usize,
+    pairs: std::ops::Range<usize>,
 }
 
 fn spen_groups(hand: &HandModel) -> Vec<SpenGroup> {
@@ -530,7 +573,28 @@ fn spen_groups(hand: &HandModel) -> Vec<SpenGroup> {
         let (la, lb) = (spheres[a].link, spheres[b].link);
         groups.entry((la.min(lb), la.max(lb))).or_default().push((a, b));
     }
-    groups.into_iter().map(|(links, pairs)| SpenGroup { links, pairs }).collect()
+    groups
+        .into_iter()
+        .map(|(links, mut pairs)| {
+            // The sphere on the first link of each pair, written first; a stable sort keeps the
+            // pairs' order within a row (and the hand's pairs come sorted by their first sphere
+            // already, so the summation order of `E_spen` is unchanged).
+            for pair in &mut pairs {
+                if spheres[pair.0].link != links.0 {
+                    *pair = (pair.1, pair.0);
+                }
+            }
+            pairs.sort_by_key(|pair| pair.0);
+            let mut rows: Vec<SpenRow> = Vec::new();
+            for (k, pair) in pairs.iter().enumerate() {
+                match rows.last_mut() {
+                    Some(row) if row.first == pair.0 => row.pairs.end = k + 1,
+                    _ => rows.push(SpenRow { first: pair.0, pairs: k..k + 1 }),
+                }
+            }
+            SpenGroup { links, pairs, rows }
+        })
+        .collect()
 }
 
 impl<F: ObjectField> Objective for GraspProblem<'_, F> {
