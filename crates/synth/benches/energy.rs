@@ -1,6 +1,13 @@
 //! Hot paths of synthesis: one energy + gradient evaluation of a wrap grasp on the example mug's
 //! handle (FK, all terms, pull-back), and the force QP (active set vs clarabel).
 //!
+//! An evaluation is timed as the optimiser makes it: along the states of a real optimisation of
+//! one initial pose (the default budget's iterates, replayed in order and then from the start),
+//! with the force QP re-solved on every call. The problem remembers where it last evaluated the
+//! object field (its exact culls skip spheres known to be clear), so a benchmark repeating one
+//! state would time a case optimisation never sees; `energy_and_gradient_wrap_cold` times the
+//! other extreme, sixteen initial poses in turn, where little remembered helps.
+//!
 //! `cargo bench -p dexgrasp-synth --bench energy -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -9,8 +16,22 @@ use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig};
 use dexgrasp_synth::energy::fc::wrench_columns;
 use dexgrasp_synth::energy::fc_clarabel::solve_forces_clarabel;
 use dexgrasp_synth::energy::fc_qp::solve_forces;
+use dexgrasp_synth::optim::{minimise, Objective, PoseState};
 use dexgrasp_synth::{to_state, SynthConfig, SynthSetup};
 use nalgebra::{Point3, Vector3};
+
+/// The objective of a run, recording every state the optimiser evaluates.
+struct Recorder<'p, O> {
+    inner: &'p mut O,
+    states: Vec<PoseState>,
+}
+
+impl<O: Objective> Objective for Recorder<'_, O> {
+    fn evaluate(&mut self, state: &PoseState, iteration: u32, grad: &mut [f64]) -> f64 {
+        self.states.push(state.clone());
+        self.inner.evaluate(state, iteration, grad)
+    }
+}
 
 fn bench_energy(c: &mut Criterion) {
     let loaded = LoadedObject::in_memory("mug", examples::mug());
@@ -27,15 +48,35 @@ fn bench_energy(c: &mut Criterion) {
         (Style::Wrap, to_object, "_tips_on_the_grid"),
     ] {
         let setup = SynthSetup::new(&object, &hand, part, style, &config).expect("setup");
-        let state = to_state(&setup.initial_pose(0, 3));
+        let start = to_state(&setup.initial_pose(0, 3));
         let mut problem = setup.problem().expect("problem");
-        let mut grad = vec![0.0; state.dim()];
+        let mut recorder = Recorder { inner: &mut problem, states: Vec::new() };
+        minimise(start.clone(), &mut recorder, hand.joint_limits(), &config.optim);
+        let states = recorder.states;
+        let mut grad = vec![0.0; start.dim()];
+        let mut next = 0;
         c.bench_function(&format!("energy_and_gradient_{style}{label}"), |b| {
             b.iter(|| {
+                let state = &states[next];
+                next = (next + 1) % states.len();
                 grad.iter_mut().for_each(|g| *g = 0.0);
-                black_box(problem.terms(black_box(&state), true, Some(&mut grad)))
+                black_box(problem.terms(black_box(state), true, Some(&mut grad)))
             })
         });
+        if label.is_empty() && style == Style::Wrap {
+            // Sixteen initial poses in turn: each call starts from a pose the problem has not
+            // seen for fifteen calls, centimetres away.
+            let cold: Vec<PoseState> =
+                (0..16).map(|index| to_state(&setup.initial_pose(0, index))).collect();
+            c.bench_function("energy_and_gradient_wrap_cold", |b| {
+                b.iter(|| {
+                    let state = &cold[next % cold.len()];
+                    next += 1;
+                    grad.iter_mut().for_each(|g| *g = 0.0);
+                    black_box(problem.terms(black_box(state), true, Some(&mut grad)))
+                })
+            });
+        }
     }
     // A 7-contact set like a wrap grasp's, around a 3 cm cylinder.
     let points: Vec<Point3<f64>> = (0..7)

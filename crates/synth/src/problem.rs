@@ -149,6 +149,11 @@ pub struct GraspProblem<'a, F: ObjectField> {
     centers: Vec<Point3<f64>>,
     // World position of each link's bound centre (`LinkBound::center_in_link`).
     link_centers: Vec<Point3<f64>>,
+    // The last field evaluation at each link's bound centre and at each sphere centre (see
+    // `Seen`): consecutive optimiser steps move a sphere by millimetres, so one far from the
+    // object needs no new evaluation to be known clear.
+    link_seen: Vec<Seen>,
+    sphere_seen: Vec<Seen>,
     center_samples: Vec<DistanceSample>,
     // Broad phase (exact, see `LinkBound`): per-link bounds of the spheres, and the
     // self-collision pairs grouped by link pair.
@@ -201,6 +206,8 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             spen_groups: spen_groups(hand),
             centers: vec![Point3::origin(); spheres.len()],
             link_centers: vec![Point3::origin(); n_links],
+            link_seen: vec![Seen::NEVER; n_links],
+            sphere_seen: vec![Seen::NEVER; spheres.len()],
             center_samples: vec![
                 DistanceSample { distance: 0.0, gradient: Vector3::zeros() };
                 spheres.len()
@@ -341,16 +348,29 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             let Some(bound) = bound else { continue };
             let center = self.kin.link_in_world[link] * bound.center_in_link;
             self.link_centers[link] = center;
-            let link_distance = self.field.distance_with_gradient(&center).0;
+            // The link's distance, or (without the link barrier, which needs the value) a lower
+            // bound from its last evaluation that already clears every sphere.
+            let remembered = self.link_seen[link].lower_bound(&center);
+            let link_distance = if !link_barrier && remembered >= bound.clear_distance {
+                remembered
+            } else {
+                let distance = self.field.distance_with_gradient(&center).0;
+                self.link_seen[link] = Seen { at: center, distance };
+                distance
+            };
             let clear = link_distance >= bound.clear_distance;
             for (&k, &spread) in bound.spheres.iter().zip(&bound.sphere_spreads) {
-                // Per sphere, as for the whole link: `d(c_k) ≥ d(C) − L·|c_k − C|`, so a
-                // sphere whose bound clears its (allowance-reduced) radius has no `E_pen` term.
-                let sphere_clear = link_distance - spread - PEN_CULL_MARGIN >= self.pen_radii[k];
-                self.center_samples[k] = if clear || sphere_clear {
+                // Per sphere, as for the whole link: `d(c_k) ≥ d(C) − L·|c_k − C|`, and
+                // `d(c_k) ≥ d(c') − L·|c_k − c'|` from its last evaluation at `c'`, so a sphere
+                // either bound clears (allowance-reduced radius) has no `E_pen` term.
+                let sphere_clear = clear
+                    || link_distance - spread - PEN_CULL_MARGIN >= self.pen_radii[k]
+                    || self.sphere_seen[k].lower_bound(&self.centers[k]) >= self.pen_radii[k];
+                self.center_samples[k] = if sphere_clear {
                     DistanceSample { distance: f64::INFINITY, gradient: Vector3::zeros() }
                 } else {
                     let (distance, gradient) = self.field.distance_with_gradient(&self.centers[k]);
+                    self.sphere_seen[k] = Seen { at: self.centers[k], distance };
                     DistanceSample { distance, gradient }
                 };
             }
@@ -501,6 +521,28 @@ struct LinkBound {
     spheres: Vec<usize>,
     /// `L·|c_k − C|` of each of `spheres`.
     sphere_spreads: Vec<f64>,
+}
+
+/// Where the object field was last evaluated and its value there: by the field's Lipschitz
+/// bound, `d(p) ≥ distance − L·|p − at|` anywhere. The culls built on it skip only spheres whose
+/// `E_pen` term is exactly 0, so the energy and its gradient do not depend on what was
+/// evaluated before (outputs stay a function of the inputs alone).
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    at: Point3<f64>,
+    distance: f64,
+}
+
+impl Seen {
+    /// Nothing evaluated yet: a bound that never clears anything.
+    const NEVER: Seen = Seen { at: Point3::new(0.0, 0.0, 0.0), distance: f64::NEG_INFINITY };
+
+    /// A lower bound of the field at `p`, less [`PEN_CULL_MARGIN`] and with the Lipschitz
+    /// constant raised by 0.01 % for the grid's `f32` node values over long moves (NaN when
+    /// either point is not finite, which clears nothing).
+    fn lower_bound(&self, p: &Point3<f64>) -> f64 {
+        self.distance - FIELD_LIPSCHITZ * (1.0 + 1e-4) * (p - self.at).norm() - PEN_CULL_MARGIN
+    }
 }
 
 /// Slack of the per-sphere `E_pen` cull (m): covers the grid's `f32` node values, whose

@@ -341,3 +341,83 @@ fn the_self_penetration_allowance_discounts_each_overlapping_pair() {
     assert!(expected > 0.0 && expected < full, "the allowance discounts some overlap");
     assert!((spen - expected).abs() < 1e-12, "E_spen {spen} vs brute force {expected}");
 }
+
+/// An object field that counts its evaluations.
+struct Counting<F> {
+    field: F,
+    evaluations: std::sync::atomic::AtomicUsize,
+}
+
+impl<F: ObjectField> ObjectField for Counting<F> {
+    fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+        self.evaluations.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.field.distance_with_gradient(p)
+    }
+
+    fn normal_jacobian(&self, p: &Point3<f64>) -> Matrix3<f64> {
+        self.field.normal_jacobian(p)
+    }
+
+    fn normal_step(&self) -> f64 {
+        self.field.normal_step()
+    }
+}
+
+#[test]
+fn the_energy_does_not_depend_on_earlier_evaluations() {
+    // The production field (a distance grid, `f32` nodes) of a 4 cm ball, and a hand closing
+    // on it in small steps from far away, as an optimisation moves: one problem evaluates the
+    // whole walk and remembers where it evaluated the field; a fresh problem evaluates each
+    // pose with nothing remembered. Terms and gradients must agree to the bit, while the
+    // remembering problem evaluates the field less (about a third as often here).
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let center = Point3::new(0.0, -0.05, 0.08);
+    let lo = center - Vector3::repeat(0.16);
+    let grid = dexgrasp_mesh::SdfGrid::build(lo, center + Vector3::repeat(0.16), 0.004, |nodes| {
+        nodes.iter().map(|n| (n - center).norm() - 0.04).collect()
+    });
+    let field = Counting { field: grid, evaluations: 0.into() };
+    let barrier = BarrierField::new(&[], 0.02);
+    let config = EnergyConfig::default();
+    let contacts = hand.contact_candidates(Style::Wrap);
+    let mut walker = GraspProblem::new(&hand, contacts, &field, &barrier, center, &config).unwrap();
+    let (mut remembered, mut fresh) = (0, 0);
+    let (mut active_pen, mut active_spen) = (0, 0);
+    let steps = 240;
+    for step in 0..=steps {
+        let s = step as f64 / steps as f64;
+        // From 10 cm off and open to a fist sunk 1 cm into the ball, with a slow turn.
+        let joints: Vec<f64> =
+            hand.joint_limits().iter().map(|(lo, hi)| lo + (0.2 + 0.8 * s) * (hi - lo)).collect();
+        let state = PoseState {
+            translation: Vector3::new(0.0, 0.1 * (1.0 - s), -0.01 * s),
+            rotation: UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, 0.3 * s)),
+            joints,
+        };
+        let mut grad_walker = vec![0.0; state.dim()];
+        let before = field.evaluations.load(std::sync::atomic::Ordering::Relaxed);
+        let walked = walker.terms(&state, true, Some(&mut grad_walker));
+        let middle = field.evaluations.load(std::sync::atomic::Ordering::Relaxed);
+        let mut newcomer =
+            GraspProblem::new(&hand, contacts, &field, &barrier, center, &config).unwrap();
+        let mut grad_fresh = vec![0.0; state.dim()];
+        let first = newcomer.terms(&state, true, Some(&mut grad_fresh));
+        let after = field.evaluations.load(std::sync::atomic::Ordering::Relaxed);
+        remembered += middle - before;
+        fresh += after - middle;
+        let bits = |t: &dexgrasp_synth::EnergyTerms| t.named().map(|(_, v)| v.to_bits());
+        assert_eq!(bits(&walked), bits(&first), "step {step}: {walked:?} vs {first:?}");
+        let grad_bits = |g: &[f64]| g.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(grad_bits(&grad_walker), grad_bits(&grad_fresh), "step {step}: gradients");
+        active_pen += usize::from(walked.pen > 0.0);
+        active_spen += usize::from(walked.spen > 0.0);
+    }
+    assert!(
+        active_pen > 30 && active_spen > 30,
+        "the walk exercises both terms: {active_pen}, {active_spen}"
+    );
+    assert!(
+        (remembered as f64) < 0.9 * fresh as f64,
+        "remembering saves evaluations: {remembered} vs {fresh}"
+    );
+}
