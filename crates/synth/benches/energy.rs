@@ -17,7 +17,7 @@ use dexgrasp_synth::energy::fc::wrench_columns;
 use dexgrasp_synth::energy::fc_clarabel::solve_forces_clarabel;
 use dexgrasp_synth::energy::fc_qp::solve_forces;
 use dexgrasp_synth::optim::{minimise, Objective, PoseState};
-use dexgrasp_synth::{to_state, SynthConfig, SynthSetup};
+use dexgrasp_synth::{to_state, GraspProblem, ObjectField, SynthConfig, SynthSetup};
 use nalgebra::{Point3, Vector3};
 
 /// The objective of a run, recording every state the optimiser evaluates.
@@ -31,6 +31,25 @@ impl<O: Objective> Objective for Recorder<'_, O> {
         self.states.push(state.clone());
         self.inner.evaluate(state, iteration, grad)
     }
+}
+
+/// Times one energy + gradient evaluation (force QP re-solved) at `states` in turn, in order.
+fn bench_cycle<F: ObjectField>(
+    c: &mut Criterion,
+    name: &str,
+    problem: &mut GraspProblem<'_, F>,
+    states: &[PoseState],
+) {
+    let mut grad = vec![0.0; states[0].dim()];
+    let mut next = 0;
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            let state = &states[next % states.len()];
+            next += 1;
+            grad.iter_mut().for_each(|g| *g = 0.0);
+            black_box(problem.terms(black_box(state), true, Some(&mut grad)))
+        })
+    });
 }
 
 fn bench_energy(c: &mut Criterion) {
@@ -53,29 +72,13 @@ fn bench_energy(c: &mut Criterion) {
         let mut recorder = Recorder { inner: &mut problem, states: Vec::new() };
         minimise(start.clone(), &mut recorder, hand.joint_limits(), &config.optim);
         let states = recorder.states;
-        let mut grad = vec![0.0; start.dim()];
-        let mut next = 0;
-        c.bench_function(&format!("energy_and_gradient_{style}{label}"), |b| {
-            b.iter(|| {
-                let state = &states[next];
-                next = (next + 1) % states.len();
-                grad.iter_mut().for_each(|g| *g = 0.0);
-                black_box(problem.terms(black_box(state), true, Some(&mut grad)))
-            })
-        });
+        bench_cycle(c, &format!("energy_and_gradient_{style}{label}"), &mut problem, &states);
         if label.is_empty() && style == Style::Wrap {
             // Sixteen initial poses in turn: each call starts from a pose the problem has not
             // seen for fifteen calls, centimetres away.
             let cold: Vec<PoseState> =
                 (0..16).map(|index| to_state(&setup.initial_pose(0, index))).collect();
-            c.bench_function("energy_and_gradient_wrap_cold", |b| {
-                b.iter(|| {
-                    let state = &cold[next % cold.len()];
-                    next += 1;
-                    grad.iter_mut().for_each(|g| *g = 0.0);
-                    black_box(problem.terms(black_box(state), true, Some(&mut grad)))
-                })
-            });
+            bench_cycle(c, "energy_and_gradient_wrap_cold", &mut problem, &cold);
         }
     }
     // A 7-contact set like a wrap grasp's, around a 3 cm cylinder.
