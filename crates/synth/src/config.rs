@@ -238,6 +238,20 @@ pub struct InitConfig {
     /// for this run; joints not named keep the hand's canonical value. Unknown names and values
     /// outside a joint's limits are refused.
     pub joints: std::collections::BTreeMap<String, f64>,
+    /// Parts at least this wide (metres) along the grasp point's normal (the width of the part's
+    /// box) start with the canonical fingertip pads' centroid on the grasp point; thinner parts
+    /// with the palm retreated in front of it ([`crate::init::Anchor`]). An addition to the
+    /// paper, whose palm placement starts the canonical thumb behind or against a thick part (on
+    /// 96 default candidates each, `cargo run -p dexgrasp-synth --example tune -- OBJECT PART
+    /// STYLE 96 '{"init":{"pad_thickness":10.0}}'` for the palm, palm → pads: bottle body wrap 6 → 42 valid, pinch 0 → 38,
+    /// mug body wrap 0 → 8; quick quality 34 → 63, 12 → 96, 3 → 18), while on thin handles the
+    /// pads start the fingertips at the part with the palm far off it (hammer handle wrap 20 → 9
+    /// valid, pinch 11 → 0; pan handle wrap and mug handle pinch 0 either way). 4 cm lies between
+    /// the widths measured on the examples: the hammer handle 22–30 mm, the pan handle 12–25, the
+    /// bottle body ≥ 78, the mug body ≥ 104 (the mug handle's box, 34–91 mm, takes the pads; it
+    /// keeps no pinch either way). 0 puts the pads on every grasp point, a width larger than any
+    /// part (10 m) the palm.
+    pub pad_thickness: f64,
 }
 
 impl Default for InitConfig {
@@ -254,6 +268,7 @@ impl Default for InitConfig {
             backoff_max: 0.1,
             backoff_step: 0.002,
             joints: std::collections::BTreeMap::new(),
+            pad_thickness: 0.04,
         }
     }
 }
@@ -318,6 +333,7 @@ impl SynthConfig {
             ("init.rotation_jitter", i.rotation_jitter),
             ("init.joint_jitter", i.joint_jitter),
             ("init.backoff_max", i.backoff_max),
+            ("init.pad_thickness", i.pad_thickness),
         ];
         for (name, value) in nonneg {
             if !(value.is_finite() && value >= 0.0) {

@@ -15,10 +15,13 @@
 //!
 //! Open choices, documented here and in [`InitConfig`]: the grasp point is drawn uniformly from
 //! the part's surface samples that pass the normal test (all of the part's samples when none
-//! does); the palm contact point is placed `retreat ∈ U[retreat_min, retreat_max]` from the grasp
-//! point along its normal, plus, for styles whose fingertips reach further in front of the palm
-//! than that, the canonical fingertips' depth (so a pinch starts with its pads near the
-//! surface); the palm is shifted by `U(±sideways_jitter)` along both tangent directions and
+//! does); the hand is placed by one of two anchors ([`Anchor`], chosen by the part's width
+//! along the grasp point's normal against [`InitConfig::pad_thickness`]): on thin parts the palm
+//! contact point `retreat ∈ U[retreat_min, retreat_max]` from the grasp point along its normal,
+//! plus, for styles whose fingertips reach further in front of the palm than that, the canonical
+//! fingertips' depth; on thick parts the centroid of the canonical fingertip pads on the grasp
+//! point, so the part starts between the thumb and the fingers. The palm is then shifted by
+//! `U(±sideways_jitter)` along both tangent directions and
 //! rotated by `U(±rotation_jitter)` about each axis (about the palm point); the joints start at
 //! the style's canonical configuration plus `U(±joint_jitter)` each, clamped to the limits.
 //! With `backoff_max > 0` the palm then backs out along the grasp point's normal until the
@@ -47,6 +50,39 @@ pub struct PalmFrame {
     /// Mean depth of the style's fingertip contacts in front of the palm point in the canonical
     /// configuration, metres (along `front`).
     pub tip_depth: f64,
+    /// Centroid of the style's fingertip contacts in the canonical configuration, palm frame
+    /// (the palm point when the style has none).
+    pub pads_in_palm: Point3<f64>,
+}
+
+/// Which point of the hand an initial pose puts at its grasp point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Anchor {
+    /// The palm point, retreated from the grasp point along its normal (the paper's placement).
+    Palm,
+    /// The canonical fingertip pads' centroid, on the grasp point: the part starts between the
+    /// thumb and the fingers. With the palm placement the canonical thumb, which reaches 7–8 cm
+    /// in front of the palm, starts with the part behind its nail (95 of 96 hammer-handle
+    /// pinches) or with its middle phalanx on the part (wraps), and the optimiser folds it aside
+    /// onto the palm or along the index finger instead of bringing its pad round.
+    Pads,
+}
+
+impl Anchor {
+    /// The anchor for a grasp point whose part is `width` thick along the point's normal
+    /// (metres): the pads from `pad_thickness` up, the palm below it.
+    pub fn for_width(width: f64, pad_thickness: f64) -> Anchor {
+        if width >= pad_thickness {
+            Anchor::Pads
+        } else {
+            Anchor::Palm
+        }
+    }
+}
+
+/// The width of `part`'s box along the unit direction `n`, metres.
+pub fn width_along(part: &Part, n: &Vector3<f64>) -> f64 {
+    (0..3).map(|i| part.obb.extents[i] * part.obb.axes[i].dot(n).abs()).sum()
 }
 
 impl PalmFrame {
@@ -84,11 +120,17 @@ impl PalmFrame {
         // Canonical fingertip depth in front of the palm point.
         let canonical = HandPose::new(Isometry3::identity(), hand.canonical_joints(style).to_vec());
         hand.forward_kinematics_into(&canonical, &mut kin);
-        let tips: Vec<f64> = contacts
+        let pads: Vec<Point3<f64>> = contacts
             .iter()
             .filter(|c| c.finger != Finger::Palm)
-            .map(|c| (kin.link_in_world[c.link] * c.point_in_link - point).dot(&front))
+            .map(|c| kin.link_in_world[c.link] * c.point_in_link)
             .collect();
+        let tips: Vec<f64> = pads.iter().map(|p| (p - point).dot(&front)).collect();
+        let pads_in_palm = if pads.is_empty() {
+            point
+        } else {
+            Point3::from(pads.iter().map(|p| p.coords).sum::<Vector3<f64>>() / pads.len() as f64)
+        };
         let tip_depth =
             if tips.is_empty() { 0.0 } else { tips.iter().sum::<f64>() / tips.len() as f64 };
         Self {
@@ -97,6 +139,7 @@ impl PalmFrame {
             up_in_palm: up,
             side_in_palm: side,
             tip_depth,
+            pads_in_palm,
         }
     }
 
@@ -147,7 +190,8 @@ fn tangent(v: &Vector3<f64>, n: &Vector3<f64>, fallback: Vector3<f64>) -> Vector
 }
 
 /// Initial pose `index` for a part: palm pose in the object frame and joints (`canonical`
-/// jittered: the style's canonical configuration, with `InitConfig::joints` applied).
+/// jittered: the style's canonical configuration, with `InitConfig::joints` applied), placed
+/// by `anchor`. The random draws are the same for both anchors.
 #[allow(clippy::too_many_arguments)]
 pub fn initial_pose(
     hand: &HandModel,
@@ -155,6 +199,7 @@ pub fn initial_pose(
     frame: &PalmFrame,
     part: &Part,
     grasp_point: (Point3<f64>, Vector3<f64>),
+    anchor: Anchor,
     index: u64,
     rng: &mut impl Rng,
     config: &InitConfig,
@@ -202,8 +247,12 @@ pub fn initial_pose(
     let t2 = normal.cross(&t1);
     let shift = t1 * rng.gen_range(-1.0..=1.0) * config.sideways_jitter
         + t2 * rng.gen_range(-1.0..=1.0) * config.sideways_jitter;
-    let palm_point_in_object = point + normal * retreat + shift;
-    let translation = palm_point_in_object.coords - rotation * frame.point_in_palm.coords;
+    let (anchor_in_palm, offset) = match anchor {
+        Anchor::Palm => (frame.point_in_palm, retreat),
+        Anchor::Pads => (frame.pads_in_palm, 0.0),
+    };
+    let anchor_in_object = point + normal * offset + shift;
+    let translation = anchor_in_object.coords - rotation * anchor_in_palm.coords;
 
     let mut joints: Vec<f64> =
         canonical.iter().map(|q| q + rng.gen_range(-1.0..=1.0) * config.joint_jitter).collect();
@@ -245,6 +294,89 @@ pub fn back_off(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use dexgrasp_mesh::Obb;
+
+    /// A shaft-like part: a 30 × 3 × 2 cm box along x at the origin.
+    fn shaft() -> Part {
+        Part {
+            name: "handle".into(),
+            face_count: 12,
+            area: 0.0,
+            obb: Obb {
+                center: Point3::origin(),
+                axes: [Vector3::x(), Vector3::y(), Vector3::z()],
+                extents: Vector3::new(0.3, 0.03, 0.02),
+            },
+            category: PartCategory::ShaftLike,
+            principal_direction: Vector3::x(),
+        }
+    }
+
+    #[test]
+    fn the_width_along_a_direction_is_the_boxs_projected_extent() {
+        let part = shaft();
+        assert!((width_along(&part, &Vector3::y()) - 0.03).abs() < 1e-15);
+        assert!((width_along(&part, &-Vector3::z()) - 0.02).abs() < 1e-15);
+        let diagonal = Vector3::new(0.0, 1.0, 1.0).normalize();
+        let expected = (0.03 + 0.02) / 2f64.sqrt();
+        assert!((width_along(&part, &diagonal) - expected).abs() < 1e-15);
+        assert_eq!(Anchor::for_width(0.03, 0.04), Anchor::Palm);
+        assert_eq!(Anchor::for_width(0.04, 0.04), Anchor::Pads);
+        assert_eq!(Anchor::for_width(0.02, 0.0), Anchor::Pads);
+    }
+
+    /// Without jitter, the palm anchor puts the palm point `retreat` out along the normal and
+    /// the pads anchor puts the canonical pads' centroid on the grasp point, with the same hand
+    /// orientation and joints: the part starts between the thumb and the fingers.
+    #[test]
+    fn each_anchor_puts_its_point_of_the_hand_where_it_says() {
+        let hand = HandModel::builtin("shadow_right").expect("built-in hand");
+        let config = InitConfig {
+            sideways_jitter: 0.0,
+            rotation_jitter: 0.0,
+            joint_jitter: 0.0,
+            ..InitConfig::default()
+        };
+        let part = shaft();
+        let grasp = (Point3::new(0.05, 0.015, 0.0), Vector3::y());
+        for style in [Style::Wrap, Style::Pinch] {
+            let frame = PalmFrame::new(&hand, style);
+            let canonical = hand.canonical_joints(style);
+            let draw = |anchor| {
+                let mut rng = crate::rng::pose_rng(5, 2);
+                initial_pose(&hand, canonical, &frame, &part, grasp, anchor, 2, &mut rng, &config)
+            };
+            let (palm, pads) = (draw(Anchor::Palm), draw(Anchor::Pads));
+            assert_eq!(palm.joints, pads.joints);
+            assert_eq!(palm.palm_in_object.rotation, pads.palm_in_object.rotation);
+
+            let palm_point = palm.palm_in_object * frame.point_in_palm;
+            let out = (palm_point - grasp.0).dot(&grasp.1);
+            assert!(
+                (palm_point - grasp.0 - grasp.1 * out).norm() < 1e-12,
+                "{style}: on the normal"
+            );
+            let least = config.retreat_min + (frame.tip_depth - config.retreat_max).max(0.0);
+            let most = config.retreat_max + (frame.tip_depth - config.retreat_max).max(0.0);
+            assert!(out >= least - 1e-12 && out <= most + 1e-12, "{style}: retreat {out}");
+
+            let kin = hand.forward_kinematics(&pads);
+            let tips: Vec<Point3<f64>> = hand
+                .contact_candidates(style)
+                .iter()
+                .filter(|c| c.finger != Finger::Palm)
+                .map(|c| kin.point_in_world(c.link, &c.point_in_link))
+                .collect();
+            let centroid = tips.iter().map(|p| p.coords).sum::<Vector3<f64>>() / tips.len() as f64;
+            assert!((centroid - grasp.0.coords).norm() < 1e-9, "{style}: pads on the point");
+            // The thumb's pad and the fingers' pads lie on opposite sides of the grasp point
+            // along the palm's "up" (the part between them), not all beyond it.
+            let up = pads.palm_in_object.rotation * frame.up_in_palm;
+            let thumb = (tips[0] - grasp.0).dot(&up);
+            let index = (tips[1] - grasp.0).dot(&up);
+            assert!(thumb < -0.01 && index > 0.01, "{style}: thumb {thumb}, index {index}");
+        }
+    }
 
     /// The back-off moves the palm along the given direction, in whole steps, until the
     /// deepest sphere is within the allowance, and no further; it stops at `max` when the

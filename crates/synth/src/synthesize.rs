@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::SynthConfig;
 use crate::energy::barrier::BarrierField;
-use crate::init::{back_off, grasp_point_candidates, initial_pose, PalmFrame};
+use crate::init::{back_off, grasp_point_candidates, initial_pose, width_along, Anchor, PalmFrame};
 use crate::optim::{minimise, PoseState};
 use crate::problem::{EnergyTerms, GraspProblem, TargetDistance};
 use crate::rng::pose_rng;
@@ -119,12 +119,16 @@ impl<'a> SynthSetup<'a> {
         let mut rng = pose_rng(seed, index);
         let pick = rand::Rng::gen_range(&mut rng, 0..self.grasp_points.len());
         let (point, normal) = self.grasp_points[pick];
+        let target = &self.object.parts[self.part];
+        let unit = normal.try_normalize(1e-9).unwrap_or_else(Vector3::z);
+        let anchor = Anchor::for_width(width_along(target, &unit), self.config.init.pad_thickness);
         let mut pose = initial_pose(
             self.hand,
             &self.canonical,
             &self.frame,
-            &self.object.parts[self.part],
+            target,
             (point, normal),
+            anchor,
             index,
             &mut rng,
             &self.config.init,

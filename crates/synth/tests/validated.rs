@@ -5,6 +5,7 @@
 use dexgrasp_format::{GraspRecord, GravityResult};
 use dexgrasp_hand::{HandModel, Style};
 use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig};
+use dexgrasp_synth::quality::assess;
 use dexgrasp_synth::{candidate_record, synthesize, SynthConfig};
 use dexgrasp_validate::{
     record_pose, sim::DIRECTIONS, validate_records_with, HandSpec, ValidateConfig, Validator,
@@ -80,16 +81,42 @@ fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start
 
 #[test]
 fn an_accepted_mug_body_wrap_holds_for_the_full_push_in_all_six_directions_from_a_fresh_start() {
-    // 3 of the first 800 default mug-body wraps are accepted (indices 198, 552 and 623, measured
-    // with `TUNE_CONTACTS=800 cargo run -p dexgrasp-synth --example tune -- mug body wrap 800`);
-    // this takes 623 (Q1 0.097, moved at most a few mm and 7°). It is re-simulated with
-    // every push run for its whole 2 s (no settled stop), the protocol's own check.
+    // 4 of the first 48 default mug-body wraps are accepted (indices 0, 7, 38 and 46, measured
+    // with `TUNE_CONTACTS=48 cargo run -p dexgrasp-synth --example tune -- mug body wrap 48`);
+    // this takes 0 (moved at most 5 mm and 5°). It is re-simulated with every push run for its
+    // whole 2 s (no settled stop), the protocol's own check.
     let mut full = ValidateConfig::default();
     full.sim.settle_checks = 0;
     full.sim.all_directions = true;
-    let results = accepted_wrap_resimulated("mug", examples::mug(), "body", 616..632, &full);
+    let results = accepted_wrap_resimulated("mug", examples::mug(), "body", 0..8, &full);
     for (direction, recorded, fresh) in results {
         assert_holds(direction, &fresh);
         assert!(recorded.ok, "{direction}: {recorded:?}");
     }
+}
+
+/// On a part wider than `init.pad_thickness` the initial poses start with the part between the
+/// thumb and the fingers: the pinches' thumbs reach the bottle body, where with the palm placed
+/// in front of it they start with the bottle behind the thumb's nail and few reach it (on 96:
+/// quick quality 96 against 12, 38 valid against 0).
+#[test]
+fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
+    let hand = HandModel::builtin("shadow_right").expect("built-in hand");
+    let loaded = LoadedObject::in_memory("bottle", examples::bottle());
+    let object = prepare(loaded, &PrepareConfig::default()).expect("the example prepares");
+    let part = object.part_index("body").expect("the bottle has a body");
+    let passing = |config: &SynthConfig| {
+        let candidates =
+            synthesize(&object, &hand, part, Style::Pinch, 0..16, 0, config).expect("synthesis");
+        candidates
+            .iter()
+            .filter(|c| assess(&object, &hand, part, Style::Pinch, &c.pose).passes())
+            .count()
+    };
+    let pads = passing(&SynthConfig::default());
+    let mut palm_config = SynthConfig::default();
+    palm_config.init.pad_thickness = 10.0;
+    let palm = passing(&palm_config);
+    assert!(pads >= 12, "{pads} of 16 pad-anchored pinches pass the quick check");
+    assert!(palm <= 6, "{palm} of 16 palm-anchored pinches pass the quick check");
 }
