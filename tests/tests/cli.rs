@@ -208,6 +208,17 @@ fn synth_is_byte_identical_across_thread_counts_and_validate_reads_its_output() 
         let result = run(&args, None);
         assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
         outputs.push(std::fs::read(&out).expect("output written"));
+        // The summary counts the quick check's criteria one by one: the candidates passing
+        // all three pass each one.
+        let summary: Value = serde_json::from_slice(&result.stdout).expect("JSON summary");
+        let quality = &summary["quick_quality"];
+        assert_eq!(quality["candidates"], 4, "{summary}");
+        assert_eq!(quality["pass"], summary["quick_quality_pass"], "{summary}");
+        let pass = quality["pass"].as_u64().expect("a count");
+        for criterion in ["tips", "penetration", "no_other_part"] {
+            let n = quality[criterion].as_u64().expect("a count");
+            assert!(pass <= n && n <= 4, "{criterion}: {summary}");
+        }
     }
     assert_eq!(outputs[0], outputs[1], "thread count changed the output");
     let text = String::from_utf8(outputs[0].clone()).expect("UTF-8");

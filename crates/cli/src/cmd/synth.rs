@@ -13,7 +13,7 @@ use std::time::Instant;
 use anyhow::{bail, Context as _};
 use dexgrasp_hand::{HandModel, Style};
 use dexgrasp_mesh::{prepare, LoadOptions, PrepareConfig};
-use dexgrasp_synth::quality::assess;
+use dexgrasp_synth::quality::{assess, QualityCounts};
 use dexgrasp_synth::{
     candidate_record, Candidate, SynthConfig, SynthError, SynthSetup, DEFAULT_INITS,
 };
@@ -172,7 +172,7 @@ fn synthesize_to(
 
     let mut out = BufWriter::new(file);
     let mut energies = Vec::with_capacity(args.inits as usize);
-    let mut passed = 0u64;
+    let mut checks = Vec::with_capacity(args.inits as usize);
     let mut synth_seconds = 0.0;
     let mut start = args.first_index;
     while start < end {
@@ -185,15 +185,15 @@ fn synthesize_to(
                 .collect::<Result<Vec<Candidate>, SynthError>>()
         })?;
         synth_seconds += began.elapsed().as_secs_f64();
-        let checks: Vec<bool> = pool.install(|| {
-            chunk.par_iter().map(|c| assess(object, hand, part, style, &c.pose).passes()).collect()
+        let assessed: Vec<_> = pool.install(|| {
+            chunk.par_iter().map(|c| assess(object, hand, part, style, &c.pose)).collect()
         });
-        for (candidate, ok) in chunk.iter().zip(checks) {
+        checks.extend(assessed);
+        for candidate in &chunk {
             let record = candidate_record(object, hand, part, style, args.seed, config, candidate);
             serde_json::to_writer(&mut out, &record)?;
             out.write_all(b"\n")?;
             energies.push(candidate.energy.total);
-            passed += u64::from(ok);
         }
         if let Some(bar) = &progress {
             bar.inc(stop - start);
@@ -214,6 +214,7 @@ fn synthesize_to(
         energies[((energies.len() - 1) as f64 * q).round() as usize]
     };
     let count = energies.len() as u64;
+    let quality = QualityCounts::of(&checks);
     Ok(json!({
         "out": args.out.display().to_string(),
         "object": object.category,
@@ -233,8 +234,10 @@ fn synthesize_to(
             "p90": quantile(0.9),
             "max": quantile(1.0),
         },
-        "quick_quality_pass": passed,
-        "quick_quality_fraction": if count > 0 { passed as f64 / count as f64 } else { 0.0 },
+        "quick_quality_pass": quality.pass,
+        "quick_quality_fraction": if count > 0 { quality.pass as f64 / count as f64 } else { 0.0 },
+        // How many meet each criterion of the quick check on its own (`dexgrasp_synth::quality`).
+        "quick_quality": quality,
         "config_hash": config.config_hash(),
     }))
 }
