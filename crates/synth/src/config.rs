@@ -35,6 +35,16 @@ pub struct EnergyConfig {
     /// surface (the validator's squeeze closes that gap) and keeps the exact shapes, which the
     /// validator checks against its 3 mm limit, shallower than 3 mm on the example objects.
     pub pen_allowance: f64,
+    /// `pen_allowance` for pinch grasps, metres (1 mm). A pinch presses three pads into the
+    /// surface and the optimiser takes them to the allowance: at 2 mm the valid bottle-body
+    /// pinches kept 1.87 mm of exact penetration on average, above BODex's 1 mm. On 96 default
+    /// candidates each (`cargo run -p dexgrasp-synth --example tune -- OBJECT PART pinch 96
+    /// '{"energy":{"pen_allowance_pinch":0.002}}'`), 2 → 1.5 → 1 mm: bottle body 38 → 35 → 23
+    /// valid, mean penetration 1.87 → 1.36 → 0.88 mm; hammer handle 11 → 8 → 6 valid, 0.93 →
+    /// 0.35 → 0.08 mm. Wraps keep 2 mm: at 1 mm their valid grasps fell by two fifths (hammer
+    /// handle 20 → 9, bottle body 42 → 30, mug body 8 → 2) while their mean penetration, 0.82 mm
+    /// over the three, already meets that 1 mm.
+    pub pen_allowance_pinch: f64,
     /// Weight of the self-penetration between non-adjacent links' spheres (per metre), for wrap
     /// grasps. 175 rather than 100: a wrap closes all five fingers around the part, and at 100
     /// the valid wraps kept 0.6 mm of exact self-penetration (hammer handle; 0.23 mm on the
@@ -118,12 +128,14 @@ pub struct EnergyConfig {
 
 impl EnergyConfig {
     /// The weights a grasp of `style` is optimised with: pinches take `w_palm_pinch` as their
-    /// palm weight and `w_spen_pinch` as their self-penetration weight.
+    /// palm weight, `w_spen_pinch` as their self-penetration weight and `pen_allowance_pinch`
+    /// as their penetration allowance.
     pub fn for_style(&self, style: Style) -> EnergyConfig {
         let mut config = self.clone();
         if style == Style::Pinch {
             config.w_palm = self.w_palm_pinch;
             config.w_spen = self.w_spen_pinch;
+            config.pen_allowance = self.pen_allowance_pinch;
         }
         config
     }
@@ -139,6 +151,7 @@ impl Default for EnergyConfig {
             w_limit: 10.0,
             w_pen: 300.0,
             pen_allowance: 0.002,
+            pen_allowance_pinch: 0.001,
             w_spen: 175.0,
             w_spen_pinch: 100.0,
             spen_allowance: 0.0,
@@ -241,16 +254,16 @@ pub struct InitConfig {
     /// Parts at least this wide (metres) along the grasp point's normal (the width of the part's
     /// box) start with the canonical fingertip pads' centroid on the grasp point; thinner parts
     /// with the palm retreated in front of it ([`crate::init::Anchor`]). An addition to the
-    /// paper, whose palm placement starts the canonical thumb behind or against a thick part (on
-    /// 96 default candidates each, `cargo run -p dexgrasp-synth --example tune -- OBJECT PART
-    /// STYLE 96 '{"init":{"pad_thickness":10.0}}'` for the palm, palm → pads: bottle body wrap 6 → 42 valid, pinch 0 → 38,
-    /// mug body wrap 0 → 8; quick quality 34 → 63, 12 → 96, 3 → 18), while on thin handles the
-    /// pads start the fingertips at the part with the palm far off it (hammer handle wrap 20 → 9
-    /// valid, pinch 11 → 0; pan handle wrap and mug handle pinch 0 either way). 4 cm lies between
-    /// the widths measured on the examples: the hammer handle 22–30 mm, the pan handle 12–25, the
-    /// bottle body ≥ 78, the mug body ≥ 104 (the mug handle's box, 34–91 mm, takes the pads; it
-    /// keeps no pinch either way). 0 puts the pads on every grasp point, a width larger than any
-    /// part (10 m) the palm.
+    /// paper, whose palm placement starts the canonical thumb behind or against a thick part. On
+    /// 96 default candidates each (`cargo run -p dexgrasp-synth --example tune -- OBJECT PART
+    /// STYLE 96 '{"init":{"pad_thickness":10.0}}'` for the palm), palm → pads: bottle body wrap
+    /// 6 → 42 valid, pinch 0 → 23, mug body wrap 0 → 8; quick quality 34 → 63, 9 → 96, 3 → 18.
+    /// On thin handles the pads start the fingertips at the part with the palm far off it
+    /// (with a 2 mm pinch allowance: hammer handle wrap 20 → 9 valid, pinch 11 → 0; pan handle
+    /// wrap and mug handle pinch 0 either way). 4 cm lies between the widths measured on the
+    /// examples: the hammer handle 22–30 mm, the pan handle 12–25, the bottle body ≥ 78, the mug
+    /// body ≥ 104 (the mug handle's box, 34–91 mm, takes the pads; it keeps no pinch either
+    /// way). 0 puts the pads on every grasp point, a width larger than any part (10 m) the palm.
     pub pad_thickness: f64,
 }
 
@@ -315,6 +328,7 @@ impl SynthConfig {
             ("energy.w_limit", e.w_limit),
             ("energy.w_pen", e.w_pen),
             ("energy.pen_allowance", e.pen_allowance),
+            ("energy.pen_allowance_pinch", e.pen_allowance_pinch),
             ("energy.w_spen", e.w_spen),
             ("energy.w_spen_pinch", e.w_spen_pinch),
             ("energy.spen_allowance", e.spen_allowance),
@@ -416,18 +430,23 @@ mod tests {
     }
 
     #[test]
-    fn pinches_take_their_own_palm_and_spen_weights_and_nothing_else_changes() {
+    fn pinches_take_their_own_palm_and_spen_weights_and_allowance_and_nothing_else_changes() {
         let config = EnergyConfig {
             w_palm: 7.0,
             w_palm_pinch: 0.5,
             w_spen: 170.0,
             w_spen_pinch: 90.0,
+            pen_allowance: 0.003,
+            pen_allowance_pinch: 0.0005,
             ..EnergyConfig::default()
         };
         assert_eq!(config.for_style(Style::Wrap), config);
         let pinch = config.for_style(Style::Pinch);
-        assert_eq!((pinch.w_palm, pinch.w_spen), (0.5, 90.0));
-        assert_eq!(EnergyConfig { w_palm: 7.0, w_spen: 170.0, ..pinch }, config);
+        assert_eq!((pinch.w_palm, pinch.w_spen, pinch.pen_allowance), (0.5, 90.0, 0.0005));
+        assert_eq!(
+            EnergyConfig { w_palm: 7.0, w_spen: 170.0, pen_allowance: 0.003, ..pinch },
+            config
+        );
     }
 
     #[test]

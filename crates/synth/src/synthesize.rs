@@ -142,7 +142,7 @@ impl<'a> SynthSetup<'a> {
                 &mut pose,
                 &direction,
                 |p| grid.eval_with_gradient(p).0,
-                self.config.energy.pen_allowance,
+                self.config.energy.for_style(self.style).pen_allowance,
                 init.backoff_step,
                 init.backoff_max,
             );

@@ -97,8 +97,8 @@ fn an_accepted_mug_body_wrap_holds_for_the_full_push_in_all_six_directions_from_
 
 /// On a part wider than `init.pad_thickness` the initial poses start with the part between the
 /// thumb and the fingers: the pinches' thumbs reach the bottle body, where with the palm placed
-/// in front of it they start with the bottle behind the thumb's nail and few reach it (on 96:
-/// quick quality 96 against 12, 38 valid against 0).
+/// in front of it they start with the bottle behind the thumb's nail and few reach it (on 96
+/// default pinches: quick quality 96 against 9, 23 valid against 0; on these 16, 16 against 1).
 #[test]
 fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
     let hand = HandModel::builtin("shadow_right").expect("built-in hand");
