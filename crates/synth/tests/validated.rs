@@ -11,14 +11,15 @@ use dexgrasp_validate::{
     record_pose, sim::DIRECTIONS, validate_records_with, HandSpec, ValidateConfig, Validator,
 };
 
-/// Synthesizes the default wraps `indices` (seed 0) on `part` of the example `name`, validates
+/// Synthesizes the default `style` grasps `indices` (seed 0) on `part` of the example `name`, validates
 /// them with the default configuration, and re-simulates the first accepted one from scratch in
 /// every direction with `resim` (the default configuration, or a variant of its simulation):
 /// returns the recorded and the fresh results per direction.
-fn accepted_wrap_resimulated(
+fn accepted_resimulated(
     name: &str,
     mesh: dexgrasp_mesh::RawMesh,
     part_name: &str,
+    style: Style,
     indices: std::ops::Range<u64>,
     resim: &ValidateConfig,
 ) -> Vec<(&'static str, GravityResult, GravityResult)> {
@@ -28,10 +29,10 @@ fn accepted_wrap_resimulated(
     let part = object.part_index(part_name).expect("the example has the part");
     let config = SynthConfig::default();
     let candidates =
-        synthesize(&object, &hand, part, Style::Wrap, indices, 0, &config).expect("synthesis");
+        synthesize(&object, &hand, part, style, indices, 0, &config).expect("synthesis");
     let mut records: Vec<GraspRecord> = candidates
         .iter()
-        .map(|c| candidate_record(&object, &hand, part, Style::Wrap, 0, &config, c))
+        .map(|c| candidate_record(&object, &hand, part, style, 0, &config, c))
         .collect();
     let spec = HandSpec::from_model(&hand).expect("hand spec");
     let validator =
@@ -40,7 +41,7 @@ fn accepted_wrap_resimulated(
     let accepted = records
         .iter()
         .find(|r| r.validation.as_ref().is_some_and(|v| v.valid))
-        .unwrap_or_else(|| panic!("no accepted {name} {part_name} wrap"));
+        .unwrap_or_else(|| panic!("no accepted {name} {part_name} {style}"));
     let recorded = &accepted.validation.as_ref().expect("validated").gravity;
     let resimulator = Validator::new(&object, spec, resim.clone()).expect("validator");
     let (palm, joints) = record_pose(resimulator.hand(), accepted).expect("pose");
@@ -66,10 +67,11 @@ fn assert_holds(direction: &str, fresh: &GravityResult) {
 #[test]
 fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start() {
     // 8 of the first 32 default wraps are accepted (measured with the tune example).
-    let results = accepted_wrap_resimulated(
+    let results = accepted_resimulated(
         "hammer",
         examples::hammer(),
         "handle",
+        Style::Wrap,
         0..32,
         &ValidateConfig::default(),
     );
@@ -88,7 +90,25 @@ fn an_accepted_mug_body_wrap_holds_for_the_full_push_in_all_six_directions_from_
     let mut full = ValidateConfig::default();
     full.sim.settle_checks = 0;
     full.sim.all_directions = true;
-    let results = accepted_wrap_resimulated("mug", examples::mug(), "body", 0..8, &full);
+    let results = accepted_resimulated("mug", examples::mug(), "body", Style::Wrap, 0..8, &full);
+    for (direction, recorded, fresh) in results {
+        assert_holds(direction, &fresh);
+        assert!(recorded.ok, "{direction}: {recorded:?}");
+    }
+}
+
+#[test]
+fn an_accepted_bottle_body_pinch_holds_for_the_full_push_in_all_six_directions_from_a_fresh_start()
+{
+    // 2 of the first 16 default bottle-body pinches are accepted (indices 14 and 15, measured
+    // with `TUNE_CONTACTS=16 cargo run -p dexgrasp-synth --example tune -- bottle body pinch
+    // 16`); this takes 14 (thumb and middle finger within 2 mm, moved at most 8 mm and 9°),
+    // re-simulated with every push run for its whole 2 s.
+    let mut full = ValidateConfig::default();
+    full.sim.settle_checks = 0;
+    full.sim.all_directions = true;
+    let results =
+        accepted_resimulated("bottle", examples::bottle(), "body", Style::Pinch, 14..16, &full);
     for (direction, recorded, fresh) in results {
         assert_holds(direction, &fresh);
         assert!(recorded.ok, "{direction}: {recorded:?}");
