@@ -99,26 +99,14 @@ impl SdfGrid {
             base[a] = c as usize;
             t[a] = (rel - c as f64).clamp(0.0, 1.0);
         }
-        let (v, mut g) = self.trilinear(base, t);
-        let dn = d.norm();
-        if dn > 0.0 {
-            // f(p) = v(clamp(p)) + |p − clamp(p)|: along clamped axes the interpolant is
-            // constant and the gradient is that of the distance to the box.
-            for a in 0..3 {
-                if d[a] != 0.0 {
-                    g[a] = d[a] / dn;
-                }
-            }
-            (v + dn, g)
-        } else {
-            (v, g)
-        }
+        let (v, g) = trilinear(self.corners(base), t, self.spacing);
+        beyond_the_box(v, g, &d)
     }
 
-    /// Trilinear interpolation and its gradient in cell `base` at the weights `t` (each in
-    /// `[0, 1]`).
-    #[inline]
-    fn trilinear(&self, base: [usize; 3], t: [f64; 3]) -> (f64, Vector3<f64>) {
+    /// The eight corner values of cell `base`, read from one slice, in the order
+    /// [`trilinear`] takes them.
+    #[inline(always)]
+    fn corners(&self, base: [usize; 3]) -> [f64; 8] {
         let [i, j, k] = base;
         // Strides of one node along y and z.
         let sy = self.dims[0];
@@ -126,28 +114,47 @@ impl SdfGrid {
         let first = i + sy * (j + self.dims[1] * k);
         let v = &self.values[first..=first + sz + sy + 1];
         let at = |offset: usize| f64::from(v[offset]);
-        let c000 = at(0);
-        let c100 = at(1);
-        let c010 = at(sy);
-        let c110 = at(sy + 1);
-        let c001 = at(sz);
-        let c101 = at(sz + 1);
-        let c011 = at(sz + sy);
-        let c111 = at(sz + sy + 1);
-        let [tx, ty, tz] = t;
-        let c00 = c000 + (c100 - c000) * tx;
-        let c10 = c010 + (c110 - c010) * tx;
-        let c01 = c001 + (c101 - c001) * tx;
-        let c11 = c011 + (c111 - c011) * tx;
-        let c0 = c00 + (c10 - c00) * ty;
-        let c1 = c01 + (c11 - c01) * ty;
-        let v = c0 + (c1 - c0) * tz;
-        // Partial derivatives of the trilinear polynomial, divided by the spacing for metres.
-        let dx = ((c100 - c000) * (1.0 - ty) + (c110 - c010) * ty) * (1.0 - tz)
-            + ((c101 - c001) * (1.0 - ty) + (c111 - c011) * ty) * tz;
-        let dy = (c10 - c00) * (1.0 - tz) + (c11 - c01) * tz;
-        let dz = c1 - c0;
-        (v, Vector3::new(dx, dy, dz) / self.spacing)
+        [at(0), at(1), at(sy), at(sy + 1), at(sz), at(sz + 1), at(sz + sy), at(sz + sy + 1)]
+    }
+}
+
+/// Trilinear interpolation of a cell's corners `c` (`c000, c100, c010, c110, c001, c101, c011,
+/// c111`) at the weights `t` (each in `[0, 1]`), and its gradient in metres for nodes
+/// `spacing` apart.
+#[inline(always)]
+fn trilinear(c: [f64; 8], t: [f64; 3], spacing: f64) -> (f64, Vector3<f64>) {
+    let [c000, c100, c010, c110, c001, c101, c011, c111] = c;
+    let [tx, ty, tz] = t;
+    let c00 = c000 + (c100 - c000) * tx;
+    let c10 = c010 + (c110 - c010) * tx;
+    let c01 = c001 + (c101 - c001) * tx;
+    let c11 = c011 + (c111 - c011) * tx;
+    let c0 = c00 + (c10 - c00) * ty;
+    let c1 = c01 + (c11 - c01) * ty;
+    let v = c0 + (c1 - c0) * tz;
+    // Partial derivatives of the trilinear polynomial, divided by the spacing for metres.
+    let dx = ((c100 - c000) * (1.0 - ty) + (c110 - c010) * ty) * (1.0 - tz)
+        + ((c101 - c001) * (1.0 - ty) + (c111 - c011) * ty) * tz;
+    let dy = (c10 - c00) * (1.0 - tz) + (c11 - c01) * tz;
+    let dz = c1 - c0;
+    (v, Vector3::new(dx, dy, dz) / spacing)
+}
+
+/// The grid's value `v` and gradient `g` at the clamped point, extended to a point `d` beyond
+/// the box: f(p) = v(clamp(p)) + |p − clamp(p)|; along clamped axes the interpolant is constant
+/// and the gradient is that of the distance to the box.
+#[inline(always)]
+fn beyond_the_box(v: f64, mut g: Vector3<f64>, d: &Vector3<f64>) -> (f64, Vector3<f64>) {
+    let dn = d.norm();
+    if dn > 0.0 {
+        for a in 0..3 {
+            if d[a] != 0.0 {
+                g[a] = d[a] / dn;
+            }
+        }
+        (v + dn, g)
+    } else {
+        (v, g)
     }
 }
 
@@ -156,8 +163,8 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    /// The evaluation written plainly (clamp with nalgebra, `floor`, corners by index): what
-    /// [`SdfGrid::eval_with_gradient`] must reproduce exactly.
+    /// The cell lookup written plainly (clamp with nalgebra, `floor`, corners by index), with
+    /// the same interpolant: what [`SdfGrid::eval_with_gradient`] must reproduce exactly.
     fn plain(grid: &SdfGrid, p: &Point3<f64>) -> (f64, Vector3<f64>) {
         let q = p.coords.sup(&grid.origin.coords).inf(&grid.max_corner().coords);
         let d = p.coords - q;
@@ -174,34 +181,18 @@ mod tests {
             f64::from(grid.values[i + grid.dims[0] * (j + grid.dims[1] * k)])
         };
         let [i, j, k] = base;
-        let [tx, ty, tz] = t;
-        let (c000, c100, c010, c110) =
-            (at(i, j, k), at(i + 1, j, k), at(i, j + 1, k), at(i + 1, j + 1, k));
-        let (c001, c101, c011, c111) =
-            (at(i, j, k + 1), at(i + 1, j, k + 1), at(i, j + 1, k + 1), at(i + 1, j + 1, k + 1));
-        let c00 = c000 + (c100 - c000) * tx;
-        let c10 = c010 + (c110 - c010) * tx;
-        let c01 = c001 + (c101 - c001) * tx;
-        let c11 = c011 + (c111 - c011) * tx;
-        let c0 = c00 + (c10 - c00) * ty;
-        let c1 = c01 + (c11 - c01) * ty;
-        let v = c0 + (c1 - c0) * tz;
-        let dx = ((c100 - c000) * (1.0 - ty) + (c110 - c010) * ty) * (1.0 - tz)
-            + ((c101 - c001) * (1.0 - ty) + (c111 - c011) * ty) * tz;
-        let dy = (c10 - c00) * (1.0 - tz) + (c11 - c01) * tz;
-        let dz = c1 - c0;
-        let mut g = Vector3::new(dx, dy, dz) / grid.spacing;
-        let dn = d.norm();
-        if dn > 0.0 {
-            for a in 0..3 {
-                if d[a] != 0.0 {
-                    g[a] = d[a] / dn;
-                }
-            }
-            (v + dn, g)
-        } else {
-            (v, g)
-        }
+        let corners = [
+            at(i, j, k),
+            at(i + 1, j, k),
+            at(i, j + 1, k),
+            at(i + 1, j + 1, k),
+            at(i, j, k + 1),
+            at(i + 1, j, k + 1),
+            at(i, j + 1, k + 1),
+            at(i + 1, j + 1, k + 1),
+        ];
+        let (v, g) = trilinear(corners, t, grid.spacing);
+        beyond_the_box(v, g, &d)
     }
 
     /// Equal to the bit, any NaN counting as equal to any other.
