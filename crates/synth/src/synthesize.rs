@@ -9,7 +9,7 @@ use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::SynthConfig;
+use crate::config::{EnergyConfig, SynthConfig};
 use crate::energy::barrier::BarrierField;
 use crate::init::{back_off, grasp_point_candidates, initial_pose, width_along, Anchor, PalmFrame};
 use crate::optim::{minimise, PoseState};
@@ -43,6 +43,8 @@ pub struct SynthSetup<'a> {
     part_field: Option<PartField>,
     canonical: Vec<f64>,
     config: SynthConfig,
+    /// The energy configuration of `style` (`EnergyConfig::for_style`).
+    energy: EnergyConfig,
 }
 
 /// The target part's distance grid, for the fingertips' `E_dis`.
@@ -111,6 +113,7 @@ impl<'a> SynthSetup<'a> {
                 .then(|| PartField(object.part_distance_grid(part))),
             canonical,
             config: config.clone(),
+            energy: config.energy.for_style(style),
         })
     }
 
@@ -119,8 +122,8 @@ impl<'a> SynthSetup<'a> {
         let mut rng = pose_rng(seed, index);
         let pick = rand::Rng::gen_range(&mut rng, 0..self.grasp_points.len());
         let (point, normal) = self.grasp_points[pick];
-        let target = &self.object.parts[self.part];
         let unit = normal.try_normalize(1e-9).unwrap_or_else(Vector3::z);
+        let target = &self.object.parts[self.part];
         let anchor = Anchor::for_width(width_along(target, &unit), self.config.init.pad_thickness);
         let mut pose = initial_pose(
             self.hand,
@@ -135,14 +138,13 @@ impl<'a> SynthSetup<'a> {
         );
         let init = &self.config.init;
         if init.backoff_max > 0.0 {
-            let direction = normal.try_normalize(1e-9).unwrap_or_else(Vector3::z);
             let grid = self.object.sdf_grid();
             back_off(
                 self.hand,
                 &mut pose,
-                &direction,
+                &unit,
                 |p| grid.eval_with_gradient(p).0,
-                self.config.energy.for_style(self.style).pen_allowance,
+                self.energy.pen_allowance,
                 init.backoff_step,
                 init.backoff_max,
             );
@@ -158,7 +160,7 @@ impl<'a> SynthSetup<'a> {
             self.object.sdf_grid(),
             &self.barrier,
             self.object.parts[self.part].obb.center,
-            &self.config.energy.for_style(self.style),
+            &self.energy,
         )?;
         Ok(match &self.part_field {
             Some(field) => problem.with_tip_target(field),
