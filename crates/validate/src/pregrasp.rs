@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Matrix3, Point3};
 use crate::config::{PregraspConfig, PregraspMethod};
 use crate::hand_spec::{Finger, HandSpec};
 use crate::object::ObjectGeometry;
-use crate::proximity::link_distance;
+use crate::proximity::link_clears;
 use crate::samples::ShapeSamples;
 
 /// Backs each digit of `grasp` off the object until its fingertip clears it by
@@ -29,7 +29,7 @@ pub(crate) fn pregrasp(
         let Some(tip) = fingertip else { continue };
         let joints = hand.finger_joints(*digit);
         if joints.is_empty()
-            || link_distance(object, &link_samples[tip], &grasp_poses[tip], clearance) >= clearance
+            || link_clears(object, &link_samples[tip], &grasp_poses[tip], clearance)
         {
             continue;
         }
@@ -61,8 +61,9 @@ impl Digit<'_> {
         self.hand.link_poses(self.palm_in_object, joints)[self.tip]
     }
 
-    fn clearance_of(&self, joints: &[f64], cap: f64) -> f64 {
-        link_distance(self.object, self.samples, &self.tip_pose(joints), cap)
+    /// Whether the fingertip link clears the object by `clearance` at `joints`.
+    fn clears(&self, joints: &[f64], clearance: f64) -> bool {
+        link_clears(self.object, self.samples, &self.tip_pose(joints), clearance)
     }
 
     /// BODex's pregrasp: the fingertip's closest point to the object moves back along the
@@ -115,7 +116,7 @@ impl Digit<'_> {
             // The tracked point is one of the link's samples, so the link cannot clear before it
             // does: one distance query per step until then, the whole link only after.
             if self.object.signed_distance(&point) - radius >= clearance
-                && self.clearance_of(&q, clearance) >= clearance
+                && self.clears(&q, clearance)
             {
                 return Some(q);
             }
@@ -123,7 +124,7 @@ impl Digit<'_> {
                 break; // stalled at the joint limits
             }
         }
-        (self.clearance_of(&q, clearance) >= 0.5 * clearance).then_some(q)
+        self.clears(&q, 0.5 * clearance).then_some(q)
     }
 
     /// The fingertip link's sample closest to the object, in the link frame, with the radius
@@ -173,7 +174,7 @@ impl Digit<'_> {
                 break; // every joint of the digit is at a limit
             }
             previous = Some(values);
-            if self.clearance_of(&trial, clearance) >= clearance {
+            if self.clears(&trial, clearance) {
                 break;
             }
         }
