@@ -309,6 +309,14 @@ fn synth_with_validate_prints_the_report_table_as_the_readme_shows() {
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
     assert!(stdout.contains("yield") && stdout.contains("hammer"), "no report table: {stdout}");
     assert!(stdout.contains(path(&out)), "the output path is not named: {stdout}");
+    // The validation rate: "validated 3 candidates in S s (R candidates/s on T threads)".
+    let rate = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("validated 3 candidates in "))
+        .and_then(|rest| rest.split(" (").nth(1))
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|r| r.parse::<f64>().ok());
+    assert!(rate.is_some_and(|r| r > 0.0), "no validation rate: {stdout}");
     let lines = std::fs::read_to_string(&out).expect("records written");
     assert_eq!(lines.lines().count(), 3);
     for line in lines.lines() {

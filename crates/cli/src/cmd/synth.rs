@@ -117,14 +117,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 // Summary on stderr so stdout carries the report table alone.
                 eprintln!("{}", serde_json::to_string_pretty(&summary)?);
                 let mut records = read_back(&args.out)?;
-                let report = super::validate::validate_and_write(
+                let validated = super::validate::validate_and_write(
                     &object,
                     &hand,
                     &mut records,
                     &args.out,
                     args.report.as_deref(),
                 )?;
-                super::validate::print_report(&report, &args.out);
+                super::validate::print_report(&validated, &args.out);
             } else {
                 println!("{}", serde_json::to_string_pretty(&summary)?);
             }

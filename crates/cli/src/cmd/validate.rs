@@ -60,10 +60,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             record.object = object.category.clone();
         }
     }
-    let report =
+    let validated =
         validate_and_write(&object, &hand, &mut records, &args.out, args.report.as_deref())?;
-    print_report(&report, &args.out);
+    print_report(&validated, &args.out);
     Ok(())
+}
+
+/// What [`validate_and_write`] did: the report, and how many records it validated in how long.
+pub struct Validated {
+    /// The report table.
+    pub report: Report,
+    /// Records validated.
+    pub records: usize,
+    /// Wall-clock seconds of the validation alone (not reading or writing the records).
+    pub seconds: f64,
 }
 
 /// Validates `records` in place, writes them to `out` (atomically) and the report to
@@ -74,7 +84,7 @@ pub fn validate_and_write(
     records: &mut [GraspRecord],
     out: &Path,
     report_path: Option<&Path>,
-) -> anyhow::Result<Report> {
+) -> anyhow::Result<Validated> {
     let began = Instant::now();
     let report = validate_records(object, hand, records, &ValidateConfig::default())?;
     let seconds = began.elapsed().as_secs_f64();
@@ -90,12 +100,19 @@ pub fn validate_and_write(
         std::fs::write(path, text)
             .with_context(|| format!("cannot write the report to {}", path.display()))?;
     }
-    Ok(report)
+    Ok(Validated { report, records: records.len(), seconds })
 }
 
-/// Prints the report table and where the grasps went.
-pub fn print_report(report: &Report, out: &Path) {
-    println!("{report}");
+/// Prints the report table, the validation rate and where the grasps went.
+pub fn print_report(validated: &Validated, out: &Path) {
+    println!("{}", validated.report);
+    println!(
+        "validated {} candidates in {:.2} s ({:.1} candidates/s on {} threads)",
+        validated.records,
+        validated.seconds,
+        validated.records as f64 / validated.seconds.max(1e-9),
+        rayon::current_num_threads()
+    );
     println!(
         "validated grasps written to {} (keep records whose validation.valid is true)",
         out.display()
