@@ -14,7 +14,7 @@
 //! six independent wrenches, e.g. frictionless or coplanar contacts: no force closure). A small
 //! linear program first looks for a hyperplane through the origin with every wrench on one side;
 //! when it finds one (checked wrench by wrench) the origin is not inside and ε is 0 without the
-//! hull, which is most grasps and 40–50 times cheaper.
+//! hull, which is most grasps (on the bottle's body ~0.5 ms per grasp instead of ~15 ms).
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
