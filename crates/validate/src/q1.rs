@@ -41,8 +41,20 @@ pub fn tangent_basis(normal: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (t1, t2)
 }
 
-/// The `6 × (K·m)` wrench vectors of `contacts` (see the module documentation).
+/// The `6 × (K·m)` wrench vectors of `contacts` (see the module documentation). A contact
+/// without a direction (a zero or non-finite normal, as a degenerate mesh triangle can give) or
+/// with a non-finite point pushes nothing and is left out.
 pub fn contact_wrenches(contacts: &[WrenchContact], friction: f64, edges: usize) -> Vec<[f64; 6]> {
+    let usable: Vec<WrenchContact> = contacts
+        .iter()
+        .filter(|c| {
+            c.point.coords.iter().all(|v| v.is_finite())
+                && c.inward_normal.iter().all(|v| v.is_finite())
+                && c.inward_normal.norm() > 1e-12
+        })
+        .copied()
+        .collect();
+    let contacts = usable.as_slice();
     if contacts.is_empty() {
         return Vec::new();
     }
@@ -203,6 +215,24 @@ mod tests {
         }
         // Both kinds of grasp occur, so both paths were compared.
         assert!(separated > 50 && closed > 50, "{separated} separated, {closed} in force closure");
+    }
+
+    #[test]
+    fn contacts_without_a_direction_push_nothing() {
+        // A zero normal (a degenerate mesh triangle) normalises to NaN wrenches.
+        let mut state = 3;
+        let mut contacts = sphere_contacts(&mut state, 4, 0.0);
+        contacts[1].inward_normal = Vector3::zeros();
+        let without: Vec<WrenchContact> =
+            contacts.iter().enumerate().filter(|(i, _)| *i != 1).map(|(_, c)| *c).collect();
+        // The contact without a direction is left out: Q1 of the other three.
+        assert_eq!(q1(&contacts, 0.6, 8), q1(&without, 0.6, 8));
+        contacts[1].inward_normal = Vector3::new(f64::NAN, 0.0, 1.0);
+        assert_eq!(q1(&contacts, 0.6, 8), q1(&without, 0.6, 8));
+        contacts[1].inward_normal = Vector3::z();
+        contacts[1].point = Point3::new(f64::INFINITY, 0.0, 0.0);
+        assert_eq!(q1(&contacts, 0.6, 8), q1(&without, 0.6, 8));
+        assert!(q1(&without, 0.6, 8).is_finite());
     }
 
     #[test]
