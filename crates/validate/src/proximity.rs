@@ -286,6 +286,47 @@ mod tests {
     }
 
     #[test]
+    fn the_shadow_hand_around_the_example_mug_measures_as_querying_everything() {
+        // Curved surfaces, 31 convex pieces, two parts, and the Shadow hand's link shapes, at
+        // palm poses on a ring around the mug's body and handle, inside and out.
+        let loaded = dexgrasp_mesh::LoadedObject::in_memory("mug", dexgrasp_mesh::examples::mug());
+        let object = dexgrasp_mesh::prepare(loaded, &dexgrasp_mesh::PrepareConfig::default())
+            .expect("the example mug prepares");
+        let model = dexgrasp_hand::HandModel::builtin("shadow_right").expect("built-in hand");
+        let hand = crate::HandSpec::from_model(&model).expect("hand spec");
+        let joints = model.canonical_joints(dexgrasp_hand::Style::Wrap).to_vec();
+        let samples: Vec<_> = hand.links.iter().map(|l| sample_link(&l.shapes, 1e-3)).collect();
+        let near = 0.01;
+        let (mut compared, mut within, mut penetrating) = (0, 0, 0);
+        for k in 0..12 {
+            let angle = k as f64 * std::f64::consts::TAU / 12.0;
+            for radius in [0.03, 0.06, 0.09] {
+                let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle);
+                let palm = Translation3::new(radius * angle.cos(), radius * angle.sin(), 0.0)
+                    * turn
+                    * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 1.2);
+                let poses = hand.link_poses(&palm, &joints);
+                for (link, pose) in samples.iter().zip(&poses) {
+                    for target in 0..object.parts.len() {
+                        let fast = measure_link(&object, target, link, pose, near);
+                        let slow = every_query(&object, target, link, pose, near);
+                        assert_eq!(fast.depth, slow.depth, "{k} {radius}");
+                        assert_eq!(fast.distance, slow.distance, "{k} {radius}");
+                        assert_eq!(fast.contact, slow.contact, "{k} {radius}");
+                        assert_eq!(fast.target_distance, slow.target_distance, "{k} {radius}");
+                        assert_eq!(fast.other_distance, slow.other_distance, "{k} {radius}");
+                        compared += 1;
+                        within += usize::from(slow.distance < near);
+                        penetrating += usize::from(slow.depth > 0.0);
+                    }
+                }
+            }
+        }
+        // The sweep reaches the surface from both sides.
+        assert!(within > 50 && penetrating > 20, "{compared}: {within} near, {penetrating} inside");
+    }
+
+    #[test]
     fn a_link_clears_exactly_when_every_sample_is_that_far() {
         let (object, hand, palm) = holding_scene();
         let (mut clear, mut blocked) = (0, 0);
