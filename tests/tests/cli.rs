@@ -277,6 +277,34 @@ fn synth_is_byte_identical_across_thread_counts_and_validate_reads_its_output() 
 }
 
 #[test]
+fn synth_with_validate_validates_on_the_threads_it_is_given() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("one_thread.jsonl");
+    let hammer = example("hammer");
+    let args = [
+        "synth",
+        path(&hammer),
+        "--part",
+        "handle",
+        "--style",
+        "pinch",
+        "--inits",
+        "2",
+        "--iters",
+        "10",
+        "--threads",
+        "1",
+        "--validate",
+        "--out",
+        path(&out),
+    ];
+    let result = run(&args, None);
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    assert!(stdout.contains("candidates/s on 1 thread)"), "{stdout}");
+}
+
+#[test]
 fn synth_with_validate_prints_the_report_table_as_the_readme_shows() {
     // The README's main command, with a small budget.
     let dir = tempfile::tempdir().expect("temp dir");

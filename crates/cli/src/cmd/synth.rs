@@ -117,13 +117,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 // Summary on stderr so stdout carries the report table alone.
                 eprintln!("{}", serde_json::to_string_pretty(&summary)?);
                 let mut records = read_back(&args.out)?;
-                let validated = super::validate::validate_and_write(
-                    &object,
-                    &hand,
-                    &mut records,
-                    &args.out,
-                    args.report.as_deref(),
-                )?;
+                // On the same number of threads as the synthesis.
+                let validated = thread_pool(args.threads)?.install(|| {
+                    super::validate::validate_and_write(
+                        &object,
+                        &hand,
+                        &mut records,
+                        &args.out,
+                        args.report.as_deref(),
+                    )
+                })?;
                 super::validate::print_report(&validated, &args.out);
             } else {
                 println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -135,6 +138,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Err(err)
         }
     }
+}
+
+/// A rayon pool of `threads` threads (default: one per core).
+fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(threads) = threads {
+        if threads == 0 {
+            bail!("--threads must be at least 1");
+        }
+        pool = pool.num_threads(threads);
+    }
+    pool.build().context("starting the worker threads")
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -149,14 +164,7 @@ fn synthesize_to(
     file: File,
 ) -> anyhow::Result<serde_json::Value> {
     let setup = SynthSetup::new(object, hand, part, style, config)?;
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(threads) = args.threads {
-        if threads == 0 {
-            bail!("--threads must be at least 1");
-        }
-        pool = pool.num_threads(threads);
-    }
-    let pool = pool.build().context("starting the worker threads")?;
+    let pool = thread_pool(args.threads)?;
     let progress = if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(args.inits);
         bar.set_style(

@@ -74,6 +74,8 @@ pub struct Validated {
     pub records: usize,
     /// Wall-clock seconds of the validation alone (not reading or writing the records).
     pub seconds: f64,
+    /// Threads it ran on (the rayon pool it was called in).
+    pub threads: usize,
 }
 
 /// Validates `records` in place, writes them to `out` (atomically) and the report to
@@ -100,18 +102,19 @@ pub fn validate_and_write(
         std::fs::write(path, text)
             .with_context(|| format!("cannot write the report to {}", path.display()))?;
     }
-    Ok(Validated { report, records: records.len(), seconds })
+    Ok(Validated { report, records: records.len(), seconds, threads: rayon::current_num_threads() })
 }
 
 /// Prints the report table, the validation rate and where the grasps went.
 pub fn print_report(validated: &Validated, out: &Path) {
     println!("{}", validated.report);
     println!(
-        "validated {} candidates in {:.2} s ({:.1} candidates/s on {} threads)",
+        "validated {} candidates in {:.2} s ({:.1} candidates/s on {} thread{})",
         validated.records,
         validated.seconds,
         validated.records as f64 / validated.seconds.max(1e-9),
-        rayon::current_num_threads()
+        validated.threads,
+        if validated.threads == 1 { "" } else { "s" }
     );
     println!(
         "validated grasps written to {} (keep records whose validation.valid is true)",
