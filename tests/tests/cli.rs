@@ -247,10 +247,14 @@ fn synth_is_byte_identical_across_thread_counts_and_validate_reads_its_output() 
             path(&validated),
             "--report",
             path(&report),
+            "--threads",
+            "1",
         ],
         None,
     );
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert!(stdout.contains("candidates/s on 1 thread)"), "{stdout}");
     let lines: Vec<Value> = std::fs::read_to_string(&validated)
         .expect("validated output")
         .lines()

@@ -141,11 +141,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// A rayon pool of `threads` threads (default: one per core).
-fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+pub(crate) fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(threads) = threads {
         if threads == 0 {
-            bail!("--threads must be at least 1");
+            bail!("--threads must be at least 1 (or left out for one per core)");
         }
         pool = pool.num_threads(threads);
     }

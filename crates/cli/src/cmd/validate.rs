@@ -36,10 +36,14 @@ pub struct Args {
     /// Object category used in captions (default: the manifest's, else the file stem).
     #[arg(long = "name")]
     pub name: Option<String>,
+    /// Worker threads (default: all cores). The output does not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let pool = super::synth::thread_pool(args.threads)?;
     let opts = LoadOptions { category: args.name.clone(), ..LoadOptions::default() };
     let object = prepare(super::load_object(&args.object, &opts)?, &PrepareConfig::default())
         .with_context(|| format!("preparing {}", args.object.display()))?;
@@ -60,8 +64,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             record.object = object.category.clone();
         }
     }
-    let validated =
-        validate_and_write(&object, &hand, &mut records, &args.out, args.report.as_deref())?;
+    let validated = pool.install(|| {
+        validate_and_write(&object, &hand, &mut records, &args.out, args.report.as_deref())
+    })?;
     print_report(&validated, &args.out);
     Ok(())
 }
