@@ -265,6 +265,20 @@ pub struct InitConfig {
     /// body ≥ 104 (the mug handle's box, 34–91 mm, takes the pads; it keeps no pinch either
     /// way). 0 puts the pads on every grasp point, a width larger than any part (10 m) the palm.
     pub pad_thickness: f64,
+    /// Grasp points must face away from the object's other parts: a grasp point's outward normal
+    /// may make a cosine of at most this with the direction from the part's box centre to each
+    /// other part's centroid (of its surface samples), both taken perpendicular to the part's
+    /// principal direction; parts less than 1 cm off the part's axis (a bottle's neck and cap,
+    /// a hammer's head at the end of its handle) do not count. An addition to the paper: on a
+    /// mug's body a palm on the handle's side, or fingers wrapping round onto it, touch the
+    /// handle. 0 keeps the half of the body facing away; 1 or more turns the rule off. When no
+    /// grasp point passes, all are kept. On 288 default candidates
+    /// (`cargo run -p dexgrasp-synth --example tune -- mug body wrap 288
+    /// '{"init":{"away_from_other_parts_cos":1.0}}'` for off), off → 0: valid 16 → 35 (5.6 → 12.2
+    /// %), mean penetration of the valid 0.94 → 0.60 mm, quick quality 47 → 112, grasps touching
+    /// the handle 157 → 20; −0.25 kept 34. The other rows of `docs/validation.md`'s table do
+    /// not change beyond the pan handle's and mug handle's (still no valid grasp either way).
+    pub away_from_other_parts_cos: f64,
 }
 
 impl Default for InitConfig {
@@ -282,6 +296,7 @@ impl Default for InitConfig {
             backoff_step: 0.002,
             joints: std::collections::BTreeMap::new(),
             pad_thickness: 0.04,
+            away_from_other_parts_cos: 0.0,
         }
     }
 }
@@ -368,6 +383,12 @@ impl SynthConfig {
                     "{name} = {value} must lie in [0, 1)"
                 )));
             }
+        }
+        if i.away_from_other_parts_cos.is_nan() || i.away_from_other_parts_cos < -1.0 {
+            return Err(SynthError::InvalidConfig(format!(
+                "init.away_from_other_parts_cos = {} must be ≥ −1 (1 or more turns the rule off)",
+                i.away_from_other_parts_cos
+            )));
         }
         if !(e.barrier_threshold.is_finite() && e.barrier_threshold > 0.0) {
             return Err(SynthError::InvalidConfig(format!(
@@ -461,6 +482,14 @@ mod tests {
         let mut bad = SynthConfig::default();
         bad.energy.fc_resolve_every = 0;
         assert!(bad.validate().is_err());
+        for cos in [f64::NAN, -1.5] {
+            let mut bad = SynthConfig::default();
+            bad.init.away_from_other_parts_cos = cos;
+            assert!(bad.validate().is_err(), "away_from_other_parts_cos {cos}");
+        }
+        let mut off = SynthConfig::default();
+        off.init.away_from_other_parts_cos = 1.0;
+        assert!(off.validate().is_ok());
         // A back-off of zero-length steps, or of more steps than the cap, would never end.
         for (max, step) in [(0.1, 0.0), (0.1, f64::NAN), (1e9, 1e-9), (f64::INFINITY, 0.002)] {
             let mut bad = SynthConfig::default();

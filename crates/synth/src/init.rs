@@ -159,17 +159,56 @@ impl PalmFrame {
     }
 }
 
-/// The grasp points a part offers its category: indices into `samples` (point, outward normal).
+/// Directions from `part`'s box centre towards the other parts' centroids (one per part, each
+/// the centroid of that part's surface samples), perpendicular to `part`'s principal direction
+/// and normalised; parts less than [`AXIS_OFFSET_MIN`] off that axis are left out.
+pub fn other_part_directions(
+    part: &Part,
+    other_centroids: impl IntoIterator<Item = Point3<f64>>,
+) -> Vec<Vector3<f64>> {
+    let axis = part.principal_direction.try_normalize(1e-9);
+    other_centroids
+        .into_iter()
+        .filter_map(|c| {
+            let d = c - part.obb.center;
+            let d = match axis {
+                Some(axis) => d - axis * d.dot(&axis),
+                None => d,
+            };
+            (d.norm() >= AXIS_OFFSET_MIN).then(|| d.normalize())
+        })
+        .collect()
+}
+
+/// Other parts closer than this to a part's axis do not orient its grasp points, metres.
+pub const AXIS_OFFSET_MIN: f64 = 0.01;
+
+/// The grasp points a part offers its category, facing away from the other parts (`away`,
+/// from [`other_part_directions`], within `config.away_from_other_parts_cos`): indices into
+/// `samples` (point, outward normal). When none passes both, those the category allows; when
+/// none passes that either, all.
 pub fn grasp_point_candidates(
     part: &Part,
     samples: &[(Point3<f64>, Vector3<f64>)],
+    away: &[Vector3<f64>],
     config: &InitConfig,
 ) -> Vec<usize> {
     let p = part.principal_direction;
-    let pass = |n: &Vector3<f64>| match part.category {
+    let category = |n: &Vector3<f64>| match part.category {
         PartCategory::LidLike => n.dot(&p) >= config.align_cos,
         _ => n.dot(&p).abs() <= config.perpendicular_cos,
     };
+    let facing_away = |n: &Vector3<f64>| {
+        config.away_from_other_parts_cos >= 1.0
+            || away.iter().all(|d| n.dot(d) <= config.away_from_other_parts_cos)
+    };
+    let both: Vec<usize> = (0..samples.len())
+        .filter(|&i| category(&samples[i].1) && facing_away(&samples[i].1))
+        .collect();
+    if !both.is_empty() {
+        return both;
+    }
+    let pass = category;
     let chosen: Vec<usize> = (0..samples.len()).filter(|&i| pass(&samples[i].1)).collect();
     if chosen.is_empty() {
         (0..samples.len()).collect()
@@ -310,6 +349,54 @@ mod tests {
             category: PartCategory::ShaftLike,
             principal_direction: Vector3::x(),
         }
+    }
+
+    /// Samples round the shaft (along x) every 30° from θ = 15°, normal (0, cos θ, sin θ).
+    fn ring() -> Vec<(Point3<f64>, Vector3<f64>)> {
+        (0..12)
+            .map(|k| {
+                let t = (k as f64 + 0.5) * std::f64::consts::PI / 6.0;
+                let n = Vector3::new(0.0, t.cos(), t.sin());
+                (Point3::from(n * 0.015), n)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn grasp_points_face_away_from_parts_beside_the_part_but_not_along_it() {
+        let part = shaft();
+        // A part 5 cm to the +y side (like a mug's handle beside its body), one 20 cm along
+        // the axis (like a hammer's head at the end of its handle) and one 5 mm off the axis.
+        let away = other_part_directions(
+            &part,
+            [
+                Point3::new(0.02, 0.05, 0.0),
+                Point3::new(0.2, 0.0, 0.0),
+                Point3::new(0.2, 0.0, 0.005),
+            ],
+        );
+        assert_eq!(away.len(), 1, "{away:?}");
+        assert!((away[0] - Vector3::y()).norm() < 1e-12, "{away:?}");
+
+        let samples = ring();
+        let config = InitConfig::default();
+        let kept = grasp_point_candidates(&part, &samples, &away, &config);
+        // cos ≤ 0: the half of the ring facing −y (θ = 105° … 255°).
+        assert_eq!(kept, vec![3, 4, 5, 6, 7, 8], "{kept:?}");
+        for &i in &kept {
+            assert!(samples[i].1.dot(&Vector3::y()) <= 0.0);
+        }
+        // cos ≤ −0.6: within 53° of −y (θ = 135° … 225°).
+        let stricter = InitConfig { away_from_other_parts_cos: -0.6, ..config.clone() };
+        assert_eq!(grasp_point_candidates(&part, &samples, &away, &stricter), vec![4, 5, 6, 7]);
+        // Off, or with no part beside it: the whole ring.
+        let off = InitConfig { away_from_other_parts_cos: 1.0, ..config.clone() };
+        assert_eq!(grasp_point_candidates(&part, &samples, &away, &off).len(), 12);
+        assert_eq!(grasp_point_candidates(&part, &samples, &[], &config).len(), 12);
+        // Parts on both sides leave no grasp point facing away from both: all are kept.
+        let both = [Vector3::y(), -Vector3::y()];
+        let strict = InitConfig { away_from_other_parts_cos: -0.1, ..config };
+        assert_eq!(grasp_point_candidates(&part, &samples, &both, &strict).len(), 12);
     }
 
     #[test]

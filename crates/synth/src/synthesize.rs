@@ -11,7 +11,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{EnergyConfig, SynthConfig};
 use crate::energy::barrier::BarrierField;
-use crate::init::{back_off, grasp_point_candidates, initial_pose, width_along, Anchor, PalmFrame};
+use crate::init::{
+    back_off, grasp_point_candidates, initial_pose, other_part_directions, width_along, Anchor,
+    PalmFrame,
+};
 use crate::optim::{minimise, PoseState};
 use crate::problem::{EnergyTerms, GraspProblem, TargetDistance};
 use crate::rng::pose_rng;
@@ -75,7 +78,17 @@ impl<'a> SynthSetup<'a> {
         if samples.is_empty() {
             return Err(SynthError::NoSamplesOnPart { part: target.name.clone() });
         }
-        let chosen = grasp_point_candidates(target, &samples, &config.init);
+        let mut sums = vec![(Vector3::zeros(), 0usize); object.parts.len()];
+        for s in object.samples_outside_part(part) {
+            if let Some((sum, n)) = sums.get_mut(s.part as usize) {
+                *sum += s.point.coords;
+                *n += 1;
+            }
+        }
+        let centroids =
+            sums.into_iter().filter(|(_, n)| *n > 0).map(|(sum, n)| Point3::from(sum / n as f64));
+        let away = other_part_directions(target, centroids);
+        let chosen = grasp_point_candidates(target, &samples, &away, &config.init);
         let grasp_points = chosen.into_iter().map(|i| samples[i]).collect();
         let outside: Vec<Point3<f64>> =
             object.samples_outside_part(part).map(|s| s.point).collect();

@@ -166,3 +166,29 @@ fn init_joints_replace_the_canonical_configuration_and_bad_ones_are_refused() {
         );
     }
 }
+
+/// Measured: 6 of 32 touch the handle facing away, 18 from anywhere on the body.
+#[test]
+fn mug_body_wraps_keep_off_the_handle_when_they_start_facing_away_from_it() {
+    let mug = mug();
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let body = mug.part_index("body").expect("the mug has a body");
+    let touching = |config: &SynthConfig| {
+        let candidates = synthesize(mug, &hand, body, Style::Wrap, 0..32, 3, config).unwrap();
+        candidates
+            .iter()
+            .filter(|c| {
+                dexgrasp_synth::quality::assess(mug, &hand, body, Style::Wrap, &c.pose)
+                    .touches_other_part
+            })
+            .count()
+    };
+    let facing_away = touching(&SynthConfig::default());
+    let mut anywhere = SynthConfig::default();
+    anywhere.init.away_from_other_parts_cos = 1.0;
+    let anywhere = touching(&anywhere);
+    assert!(
+        anywhere >= 8 && 2 * facing_away < anywhere,
+        "{facing_away} of 32 touch the handle facing away, {anywhere} from anywhere"
+    );
+}
