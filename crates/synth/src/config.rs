@@ -45,6 +45,17 @@ pub struct EnergyConfig {
     /// handle 20 → 9, bottle body 42 → 30, mug body 8 → 2) while their mean penetration, 0.82 mm
     /// over the three, already meets that 1 mm.
     pub pen_allowance_pinch: f64,
+    /// `pen_allowance` for wraps whose initial pose puts the fingertip pads on the grasp point
+    /// (parts at least `init.pad_thickness` wide: [`crate::init::Anchor::Pads`]), metres
+    /// (2.5 mm). Around a wide part the fingers lie along a gently curved surface and their
+    /// spheres' bulge past the exact links is what reaches into it: the valid grasps' exact
+    /// penetration stays well under the spheres'. On 96 default candidates each (`cargo run -p
+    /// dexgrasp-synth --example tune -- OBJECT PART wrap 96
+    /// '{"energy":{"pen_allowance_pads":0.002}}'` for the palm-anchored wraps' 2 mm), 2 → 2.5
+    /// mm: bottle body 42 → 53 valid (mean exact penetration 0.49 → 0.95 mm), mug body 12 → 38
+    /// (0.63 → 0.51 mm); 3 mm kept 63 and 37 at 1.50 and 0.94 mm. Thin handles keep 2 mm: at
+    /// 2.5 mm the hammer handle's wraps kept 21 instead of 20 at 1.91 instead of 1.37 mm.
+    pub pen_allowance_pads: f64,
     /// Weight of the self-penetration between non-adjacent links' spheres (per metre), for wrap
     /// grasps. 175 rather than 100: a wrap closes all five fingers around the part, and at 100
     /// the valid wraps kept 0.6 mm of exact self-penetration (hammer handle; 0.23 mm on the
@@ -139,6 +150,16 @@ impl EnergyConfig {
         }
         config
     }
+
+    /// The weights an initial pose of `style` placed by `anchor` is optimised with:
+    /// [`Self::for_style`], and wraps anchored by their pads take `pen_allowance_pads`.
+    pub fn for_start(&self, style: Style, anchor: crate::init::Anchor) -> EnergyConfig {
+        let mut config = self.for_style(style);
+        if style == Style::Wrap && anchor == crate::init::Anchor::Pads {
+            config.pen_allowance = self.pen_allowance_pads;
+        }
+        config
+    }
 }
 
 impl Default for EnergyConfig {
@@ -152,6 +173,7 @@ impl Default for EnergyConfig {
             w_pen: 300.0,
             pen_allowance: 0.002,
             pen_allowance_pinch: 0.001,
+            pen_allowance_pads: 0.0025,
             w_spen: 175.0,
             w_spen_pinch: 100.0,
             spen_allowance: 0.0,
@@ -344,6 +366,7 @@ impl SynthConfig {
             ("energy.w_pen", e.w_pen),
             ("energy.pen_allowance", e.pen_allowance),
             ("energy.pen_allowance_pinch", e.pen_allowance_pinch),
+            ("energy.pen_allowance_pads", e.pen_allowance_pads),
             ("energy.w_spen", e.w_spen),
             ("energy.w_spen_pinch", e.w_spen_pinch),
             ("energy.spen_allowance", e.spen_allowance),
@@ -468,6 +491,18 @@ mod tests {
             EnergyConfig { w_palm: 7.0, w_spen: 170.0, pen_allowance: 0.003, ..pinch },
             config
         );
+    }
+
+    #[test]
+    fn wraps_anchored_by_their_pads_take_the_pads_allowance_and_nothing_else_changes() {
+        use crate::init::Anchor;
+        let config = EnergyConfig { pen_allowance_pads: 0.004, ..EnergyConfig::default() };
+        assert_eq!(config.for_start(Style::Wrap, Anchor::Palm), config.for_style(Style::Wrap));
+        assert_eq!(config.for_start(Style::Pinch, Anchor::Pads), config.for_style(Style::Pinch));
+        assert_eq!(config.for_start(Style::Pinch, Anchor::Palm), config.for_style(Style::Pinch));
+        let pads = config.for_start(Style::Wrap, Anchor::Pads);
+        assert_eq!(pads.pen_allowance, 0.004);
+        assert_eq!(EnergyConfig { pen_allowance: config.pen_allowance, ..pads }, config);
     }
 
     #[test]

@@ -46,8 +46,11 @@ pub struct SynthSetup<'a> {
     part_field: Option<PartField>,
     canonical: Vec<f64>,
     config: SynthConfig,
-    /// The energy configuration of `style` (`EnergyConfig::for_style`).
+    /// The energy configuration of `style` for palm-anchored initial poses
+    /// (`EnergyConfig::for_start`).
     energy: EnergyConfig,
+    /// The same for pad-anchored initial poses.
+    energy_pads: EnergyConfig,
 }
 
 /// The target part's distance grid, for the fingertips' `E_dis`.
@@ -126,12 +129,26 @@ impl<'a> SynthSetup<'a> {
                 .then(|| PartField(object.part_distance_grid(part))),
             canonical,
             config: config.clone(),
-            energy: config.energy.for_style(style),
+            energy: config.energy.for_start(style, Anchor::Palm),
+            energy_pads: config.energy.for_start(style, Anchor::Pads),
         })
     }
 
     /// The initial pose of `index` for `seed`.
     pub fn initial_pose(&self, seed: u64, index: u64) -> HandPose {
+        self.start(seed, index).0
+    }
+
+    /// The energy configuration an initial pose placed by `anchor` is optimised with.
+    fn energy_for(&self, anchor: Anchor) -> &EnergyConfig {
+        match anchor {
+            Anchor::Palm => &self.energy,
+            Anchor::Pads => &self.energy_pads,
+        }
+    }
+
+    /// The initial pose of `index` for `seed`, with the anchor that placed it.
+    pub fn start(&self, seed: u64, index: u64) -> (HandPose, Anchor) {
         let mut rng = pose_rng(seed, index);
         let pick = rand::Rng::gen_range(&mut rng, 0..self.grasp_points.len());
         let (point, normal) = self.grasp_points[pick];
@@ -157,23 +174,32 @@ impl<'a> SynthSetup<'a> {
                 &mut pose,
                 &unit,
                 |p| grid.eval_with_gradient(p).0,
-                self.energy.pen_allowance,
+                self.energy_for(anchor).pen_allowance,
                 init.backoff_step,
                 init.backoff_max,
             );
         }
-        pose
+        (pose, anchor)
     }
 
-    /// A fresh energy evaluator for this part and style.
+    /// A fresh energy evaluator for this part and style, for initial poses placed by the palm.
     pub fn problem(&self) -> Result<GraspProblem<'_, dexgrasp_mesh::SdfGrid>, SynthError> {
+        self.problem_for(Anchor::Palm)
+    }
+
+    /// A fresh energy evaluator for this part and style, for initial poses placed by `anchor`
+    /// ([`EnergyConfig::for_start`]).
+    pub fn problem_for(
+        &self,
+        anchor: Anchor,
+    ) -> Result<GraspProblem<'_, dexgrasp_mesh::SdfGrid>, SynthError> {
         let problem = GraspProblem::new(
             self.hand,
             self.hand.contact_candidates(self.style),
             self.object.sdf_grid(),
             &self.barrier,
             self.object.parts[self.part].obb.center,
-            &self.energy,
+            self.energy_for(anchor),
         )?;
         Ok(match &self.part_field {
             Some(field) => problem.with_tip_target(field),
@@ -183,8 +209,8 @@ impl<'a> SynthSetup<'a> {
 
     /// Optimises initial pose `index` of `seed`.
     pub fn run_one(&self, seed: u64, index: u64) -> Result<Candidate, SynthError> {
-        let start = self.initial_pose(seed, index);
-        let mut problem = self.problem()?;
+        let (start, anchor) = self.start(seed, index);
+        let mut problem = self.problem_for(anchor)?;
         let state = to_state(&start);
         let outcome = minimise(state, &mut problem, self.hand.joint_limits(), &self.config.optim);
         let energy = problem.terms(&outcome.best, true, None);

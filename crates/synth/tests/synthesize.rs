@@ -102,11 +102,11 @@ fn optimisation_lowers_the_energy_of_the_initial_poses() {
     let part = object.part_index("handle").unwrap();
     let config = small_config();
     let setup = SynthSetup::new(object, &hand, part, Style::Wrap, &config).unwrap();
-    let mut problem = setup.problem().unwrap();
     let mut lowered = 0;
     for index in 0..6 {
-        let start = to_state(&setup.initial_pose(1, index));
-        let before = problem.terms(&start, true, None).total;
+        let (start, anchor) = setup.start(1, index);
+        let mut problem = setup.problem_for(anchor).unwrap();
+        let before = problem.terms(&to_state(&start), true, None).total;
         let after = setup.run_one(1, index).unwrap().energy.total;
         lowered += usize::from(after < before);
     }
