@@ -17,6 +17,30 @@ fn example(name: &str) -> PathBuf {
     repo().join("examples/objects").join(name).join("object.toml")
 }
 
+/// `dexgrasp synth` arguments for `inits` pinches of the example hammer's handle at `iters`
+/// iterations, then `rest`.
+fn hammer_handle_pinches<'a>(
+    hammer: &'a Path,
+    inits: &'a str,
+    iters: &'a str,
+    rest: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![
+        "synth",
+        path(hammer),
+        "--part",
+        "handle",
+        "--style",
+        "pinch",
+        "--inits",
+        inits,
+        "--iters",
+        iters,
+    ];
+    args.extend_from_slice(rest);
+    args
+}
+
 fn run(args: &[&str], stdin: Option<&str>) -> Output {
     let mut command = Command::new(dexgrasp_binary());
     command.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
@@ -187,24 +211,12 @@ fn synth_is_byte_identical_across_thread_counts_and_validate_reads_its_output() 
     let mut outputs = Vec::new();
     for threads in ["1", "2"] {
         let out = dir.path().join(format!("t{threads}.jsonl"));
-        let args = [
-            "synth",
-            path(&hammer),
-            "--part",
-            "handle",
-            "--style",
-            "pinch",
-            "--inits",
+        let args = hammer_handle_pinches(
+            &hammer,
             "4",
-            "--iters",
             "30",
-            "--seed",
-            "11",
-            "--threads",
-            threads,
-            "--out",
-            path(&out),
-        ];
+            &["--seed", "11", "--threads", threads, "--out", path(&out)],
+        );
         let result = run(&args, None);
         assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
         outputs.push(std::fs::read(&out).expect("output written"));
@@ -285,23 +297,12 @@ fn synth_with_validate_validates_on_the_threads_it_is_given() {
     let dir = tempfile::tempdir().expect("temp dir");
     let out = dir.path().join("one_thread.jsonl");
     let hammer = example("hammer");
-    let args = [
-        "synth",
-        path(&hammer),
-        "--part",
-        "handle",
-        "--style",
-        "pinch",
-        "--inits",
+    let args = hammer_handle_pinches(
+        &hammer,
         "2",
-        "--iters",
         "10",
-        "--threads",
-        "1",
-        "--validate",
-        "--out",
-        path(&out),
-    ];
+        &["--threads", "1", "--validate", "--out", path(&out)],
+    );
     let result = run(&args, None);
     let stdout = String::from_utf8_lossy(&result.stdout);
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));

@@ -202,18 +202,18 @@ pub fn grasp_point_candidates(
         config.away_from_other_parts_cos >= 1.0
             || away.iter().all(|d| n.dot(d) <= config.away_from_other_parts_cos)
     };
-    let both: Vec<usize> = (0..samples.len())
-        .filter(|&i| category(&samples[i].1) && facing_away(&samples[i].1))
-        .collect();
+    let indices = |keep: &dyn Fn(&Vector3<f64>) -> bool| -> Vec<usize> {
+        (0..samples.len()).filter(|&i| keep(&samples[i].1)).collect()
+    };
+    let both = indices(&|n| category(n) && facing_away(n));
     if !both.is_empty() {
         return both;
     }
-    let pass = category;
-    let chosen: Vec<usize> = (0..samples.len()).filter(|&i| pass(&samples[i].1)).collect();
-    if chosen.is_empty() {
+    let allowed = indices(&category);
+    if allowed.is_empty() {
         (0..samples.len()).collect()
     } else {
-        chosen
+        allowed
     }
 }
 

@@ -81,8 +81,11 @@ impl<'a> SynthSetup<'a> {
         if samples.is_empty() {
             return Err(SynthError::NoSamplesOnPart { part: target.name.clone() });
         }
+        // The other parts' samples: the barrier's points, and each part's centroid.
+        let mut outside: Vec<Point3<f64>> = Vec::new();
         let mut sums = vec![(Vector3::zeros(), 0usize); object.parts.len()];
         for s in object.samples_outside_part(part) {
+            outside.push(s.point);
             if let Some((sum, n)) = sums.get_mut(s.part as usize) {
                 *sum += s.point.coords;
                 *n += 1;
@@ -93,8 +96,6 @@ impl<'a> SynthSetup<'a> {
         let away = other_part_directions(target, centroids);
         let chosen = grasp_point_candidates(target, &samples, &away, &config.init);
         let grasp_points = chosen.into_iter().map(|i| samples[i]).collect();
-        let outside: Vec<Point3<f64>> =
-            object.samples_outside_part(part).map(|s| s.point).collect();
         let barrier = BarrierField::new(&outside, config.energy.barrier_threshold);
         let frame = PalmFrame::new(hand, style);
         let mut canonical = hand.canonical_joints(style).to_vec();

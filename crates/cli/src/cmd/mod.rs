@@ -27,3 +27,15 @@ pub(crate) fn load_object(
         }
     })
 }
+
+/// The rayon pool of a subcommand's `--threads` (default: one thread per core).
+pub(crate) fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(threads) = threads {
+        if threads == 0 {
+            anyhow::bail!("--threads must be at least 1 (or left out for one per core)");
+        }
+        pool = pool.num_threads(threads);
+    }
+    anyhow::Context::context(pool.build(), "starting the worker threads")
+}

@@ -98,6 +98,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     };
     let hand = HandModel::builtin("shadow_right")?;
+    // One pool for the synthesis and, with --validate, the validation.
+    let pool = super::thread_pool(args.threads)?;
 
     // Open the temporary output first, so an unwritable destination fails before any work.
     let tmp_path = temp_path(&args.out);
@@ -107,7 +109,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.out.display()
         )
     })?;
-    let result = synthesize_to(&args, &config, &object, &hand, part, style, end, file);
+    let result = synthesize_to(&args, &config, &object, &hand, part, style, end, &pool, file);
     match result {
         Ok(summary) => {
             std::fs::rename(&tmp_path, &args.out).with_context(|| {
@@ -117,8 +119,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 // Summary on stderr so stdout carries the report table alone.
                 eprintln!("{}", serde_json::to_string_pretty(&summary)?);
                 let mut records = read_back(&args.out)?;
-                // On the same number of threads as the synthesis.
-                let validated = thread_pool(args.threads)?.install(|| {
+                let validated = pool.install(|| {
                     super::validate::validate_and_write(
                         &object,
                         &hand,
@@ -140,18 +141,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-/// A rayon pool of `threads` threads (default: one per core).
-pub(crate) fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(threads) = threads {
-        if threads == 0 {
-            bail!("--threads must be at least 1 (or left out for one per core)");
-        }
-        pool = pool.num_threads(threads);
-    }
-    pool.build().context("starting the worker threads")
-}
-
 #[allow(clippy::too_many_arguments)]
 fn synthesize_to(
     args: &Args,
@@ -161,10 +150,10 @@ fn synthesize_to(
     part: usize,
     style: Style,
     end: u64,
+    pool: &rayon::ThreadPool,
     file: File,
 ) -> anyhow::Result<serde_json::Value> {
     let setup = SynthSetup::new(object, hand, part, style, config)?;
-    let pool = thread_pool(args.threads)?;
     let progress = if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(args.inits);
         bar.set_style(

@@ -43,7 +43,7 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let pool = super::synth::thread_pool(args.threads)?;
+    let pool = super::thread_pool(args.threads)?;
     let opts = LoadOptions { category: args.name.clone(), ..LoadOptions::default() };
     let object = prepare(super::load_object(&args.object, &opts)?, &PrepareConfig::default())
         .with_context(|| format!("preparing {}", args.object.display()))?;
