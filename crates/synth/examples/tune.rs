@@ -56,9 +56,12 @@ fn main() {
                 worst = worst.max(object.signed_distance(v));
             }
         }
+        let vertices: Vec<String> =
+            object.convex_pieces.iter().map(|p| p.vertices.len().to_string()).collect();
         println!(
-            "  convex pieces: {}, farthest hull vertex {:.2} mm outside the mesh",
+            "  convex pieces: {} (vertices {}), farthest hull vertex {:.2} mm outside the mesh",
             object.convex_pieces.len(),
+            vertices.join(" "),
             worst * 1e3
         );
     }
