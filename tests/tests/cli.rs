@@ -70,6 +70,10 @@ fn failure(args: &[&str]) -> String {
     stderr
 }
 
+fn strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
 fn path(p: &Path) -> &str {
     p.to_str().expect("temporary paths are UTF-8")
 }
@@ -361,4 +365,86 @@ fn synth_with_validate_prints_the_report_table_as_the_readme_shows() {
     let report: Value =
         serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
     assert!(report.to_string().contains("handle"), "{report}");
+}
+
+#[test]
+fn validate_takes_a_configuration_file_and_refuses_a_bad_one_before_any_work() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let bottle = example("bottle");
+    let grasps = dir.path().join("pinches.jsonl");
+    let synth = [
+        "synth",
+        path(&bottle),
+        "--part",
+        "body",
+        "--style",
+        "pinch",
+        "--inits",
+        "6",
+        "--seed",
+        "3",
+        "--out",
+        path(&grasps),
+    ];
+    ok_json(&synth, None);
+    let validate = |config: Option<&Path>, out: &Path| {
+        let mut args =
+            vec!["validate", path(&bottle), "--grasps", path(&grasps), "--out", path(out)];
+        if let Some(config) = config {
+            args.extend_from_slice(&["--config", path(config)]);
+        }
+        args.iter().map(|a| a.to_string()).collect::<Vec<String>>()
+    };
+    let simulated = |out: &Path| -> usize {
+        std::fs::read_to_string(out)
+            .expect("validated output")
+            .lines()
+            .map(|l| serde_json::from_str::<Value>(l).expect("JSON line"))
+            .filter(|r| r["validation"]["gravity"].as_object().is_some_and(|g| !g.is_empty()))
+            .count()
+    };
+
+    // With the defaults, bottle-body pinches pass the static checks and are simulated.
+    let default_out = dir.path().join("default.jsonl");
+    let out = run(&strs(&validate(None, &default_out)), None);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(simulated(&default_out) > 0, "no pinch reached the simulation");
+
+    // A configuration that turns the simulation off is applied: nothing is simulated.
+    let static_only = dir.path().join("static.json");
+    std::fs::write(&static_only, r#"{"sim":{"enabled":false}}"#).expect("config written");
+    let static_out = dir.path().join("static.jsonl");
+    let out = run(&strs(&validate(Some(&static_only), &static_out)), None);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(simulated(&static_out), 0);
+    // `synth --validate` takes the same file.
+    let synth_out = dir.path().join("synth_static.jsonl");
+    let mut args: Vec<&str> = synth.to_vec();
+    *args.last_mut().expect("--out value") = path(&synth_out);
+    args.extend_from_slice(&["--validate", "--validate-config", path(&static_only)]);
+    let out = run(&args, None);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(simulated(&synth_out), 0);
+    assert_eq!(
+        std::fs::read_to_string(&synth_out).expect("synth output").lines().count(),
+        6,
+        "every candidate written, validated without the simulation"
+    );
+
+    // Bad configurations: a clear error naming the file, and no output written.
+    for (name, text, expected) in [
+        ("unknown.json", r#"{"sim":{"solver_iteration":32}}"#, "solver_iteration"),
+        ("negative.json", r#"{"max_penetration_mm":-1}"#, "max_penetration_mm"),
+        ("garbage.json", "not json", "invalid JSON validation config"),
+    ] {
+        let config = dir.path().join(name);
+        std::fs::write(&config, text).expect("config written");
+        let out = dir.path().join(format!("{name}.jsonl"));
+        let stderr = failure(&strs(&validate(Some(&config), &out)));
+        assert!(stderr.contains(name) && stderr.contains(expected), "{name}: {stderr}");
+        assert!(!out.exists(), "{name}: output written");
+    }
+    let missing = dir.path().join("missing.json");
+    let stderr = failure(&strs(&validate(Some(&missing), &dir.path().join("m.jsonl"))));
+    assert!(stderr.contains("missing.json"), "{stderr}");
 }

@@ -39,3 +39,21 @@ pub(crate) fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::Threa
     }
     anyhow::Context::context(pool.build(), "starting the worker threads")
 }
+
+/// Reads a configuration file, TOML when its name ends in `.toml`, JSON otherwise; `what` names
+/// the configuration in the error (e.g. "synthesis config").
+pub(crate) fn read_config_file<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    what: &str,
+) -> anyhow::Result<T> {
+    use anyhow::Context as _;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read {what} {}", path.display()))?;
+    let is_toml = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    if is_toml {
+        toml::from_str(&text).with_context(|| format!("invalid TOML {what} {}", path.display()))
+    } else {
+        serde_json::from_str(&text)
+            .with_context(|| format!("invalid JSON {what} {}", path.display()))
+    }
+}

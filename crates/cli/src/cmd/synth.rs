@@ -65,6 +65,9 @@ pub struct Args {
     /// With `--validate`: also write the report as JSON to this file.
     #[arg(long, requires = "validate")]
     pub report: Option<PathBuf>,
+    /// With `--validate`: the validation configuration, as `dexgrasp validate --config`.
+    #[arg(long, requires = "validate")]
+    pub validate_config: Option<PathBuf>,
 }
 
 /// Runs the subcommand.
@@ -73,13 +76,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::anyhow!("unknown style `{}` (hint: use `wrap` or `pinch`)", args.style)
     })?;
     let mut config = match &args.config {
-        Some(path) => read_config(path)?,
+        Some(path) => super::read_config_file(path, "synthesis config")?,
         None => SynthConfig::default(),
     };
     if let Some(iters) = args.iters {
         config.optim.iterations = iters;
     }
     config.validate()?;
+    let validate_config = super::validate::config_or_default(args.validate_config.as_deref())?;
     let end = args
         .first_index
         .checked_add(args.inits)
@@ -124,6 +128,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         &object,
                         &hand,
                         &mut records,
+                        &validate_config,
                         &args.out,
                         args.report.as_deref(),
                     )
@@ -248,19 +253,6 @@ fn read_back(path: &Path) -> anyhow::Result<Vec<dexgrasp_format::GraspRecord>> {
         .filter(|line| !line.trim().is_empty())
         .map(|line| serde_json::from_str(line).context("reading back a candidate record"))
         .collect()
-}
-
-fn read_config(path: &Path) -> anyhow::Result<SynthConfig> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read config {}", path.display()))?;
-    let is_toml = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
-    if is_toml {
-        toml::from_str(&text)
-            .with_context(|| format!("invalid TOML synthesis config {}", path.display()))
-    } else {
-        serde_json::from_str(&text)
-            .with_context(|| format!("invalid JSON synthesis config {}", path.display()))
-    }
 }
 
 /// A temporary file beside `out` (same directory, so the final rename is atomic).

@@ -39,11 +39,26 @@ pub struct Args {
     /// Worker threads (default: all cores). The output does not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Validation configuration, JSON (TOML when the name ends in `.toml`): any subset of the
+    /// fields of `ValidateConfig`, the rest at their defaults (`docs/validation.md`). E.g. `{"sim":{"solver_iterations":32}}`, the
+    /// converged solver budget recommended for grasps from elsewhere.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// The `--config` file's validation configuration, checked (before any other work, so a bad
+/// file costs nothing), or the defaults without one. Shared with `dexgrasp synth --validate`.
+pub fn config_or_default(path: Option<&Path>) -> anyhow::Result<ValidateConfig> {
+    let Some(path) = path else { return Ok(ValidateConfig::default()) };
+    let config: ValidateConfig = super::read_config_file(path, "validation config")?;
+    config.check().with_context(|| format!("in validation config {}", path.display()))?;
+    Ok(config)
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let pool = super::thread_pool(args.threads)?;
+    let config = config_or_default(args.config.as_deref())?;
     let opts = LoadOptions { category: args.name.clone(), ..LoadOptions::default() };
     let object = prepare(super::load_object(&args.object, &opts)?, &PrepareConfig::default())
         .with_context(|| format!("preparing {}", args.object.display()))?;
@@ -65,7 +80,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let validated = pool.install(|| {
-        validate_and_write(&object, &hand, &mut records, &args.out, args.report.as_deref())
+        validate_and_write(&object, &hand, &mut records, &config, &args.out, args.report.as_deref())
     })?;
     print_report(&validated, &args.out);
     Ok(())
@@ -89,11 +104,12 @@ pub fn validate_and_write(
     object: &PreparedObject,
     hand: &HandModel,
     records: &mut [GraspRecord],
+    config: &ValidateConfig,
     out: &Path,
     report_path: Option<&Path>,
 ) -> anyhow::Result<Validated> {
     let began = Instant::now();
-    let report = validate_records(object, hand, records, &ValidateConfig::default())?;
+    let report = validate_records(object, hand, records, config)?;
     let seconds = began.elapsed().as_secs_f64();
     tracing::info!(
         records = records.len(),
