@@ -140,3 +140,42 @@ fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
     assert!(pads >= 12, "{pads} of 16 pad-anchored pinches pass the quick check");
     assert!(palm <= 6, "{palm} of 16 palm-anchored pinches pass the quick check");
 }
+
+/// The default solver budget (8 substeps × 4 PGS iterations) is strict, not lenient: rapier's
+/// joint and contact impulses have not converged at that budget, so the fingers press less than
+/// their servos ask and some grasps that hold are rejected, but every grasp it accepts is also
+/// accepted with four times the iterations (near convergence: `docs/validation.md`, "Solver
+/// budget"). Measured on 96 default hammer-handle wraps: 20 accepted at 8 substeps, 35 at 32,
+/// 36 at 48, none accepted at 8 and rejected at 32 or 48.
+#[test]
+fn the_default_solver_budget_accepts_only_grasps_a_converged_simulation_accepts() {
+    let hand = HandModel::builtin("shadow_right").expect("built-in hand");
+    let loaded = LoadedObject::in_memory("hammer", examples::hammer());
+    let object = prepare(loaded, &PrepareConfig::default()).expect("the example prepares");
+    let part = object.part_index("handle").expect("the example has the part");
+    let config = SynthConfig::default();
+    let candidates =
+        synthesize(&object, &hand, part, Style::Wrap, 0..24, 0, &config).expect("synthesis");
+    let records: Vec<GraspRecord> = candidates
+        .iter()
+        .map(|c| candidate_record(&object, &hand, part, Style::Wrap, 0, &config, c))
+        .collect();
+    let spec = HandSpec::from_model(&hand).expect("hand spec");
+    let verdicts = |validate: ValidateConfig| -> Vec<bool> {
+        let validator = Validator::new(&object, spec.clone(), validate).expect("validator");
+        let mut records = records.clone();
+        validate_records_with(&validator, &mut records).expect("validation");
+        records.iter().map(|r| r.validation.as_ref().expect("validated").valid).collect()
+    };
+    let default = verdicts(ValidateConfig::default());
+    let mut converged = ValidateConfig::default();
+    converged.sim.solver_iterations *= 4;
+    let converged = verdicts(converged);
+    assert!(default.iter().any(|&v| v), "no default-accepted wrap among the first 24");
+    for (i, (d, c)) in default.iter().zip(&converged).enumerate() {
+        assert!(
+            !d || *c,
+            "wrap {i} is accepted at the default budget but not at 4× the iterations"
+        );
+    }
+}
