@@ -139,7 +139,11 @@ pub struct SimConfig {
     pub object_mass_kg: f64,
     /// Friction coefficient of every hand and object collider (§4.4: 0.6).
     pub friction: f64,
-    /// Density of the hand links, kg/m³ (plastic-like; gives finger links of ~10–20 g).
+    /// Density of the hand links' collision shapes, kg/m³. 2000 makes the Shadow Hand's moving
+    /// links weigh what MuJoCo Menagerie's inertials give them in all (398 g against 394 g; each
+    /// link within a factor of about two: distal 9 g against 13, proximal 26 against 30). At
+    /// 1000 (links of 4.5–13 g) the simulation converged more slowly and its default budget kept
+    /// 140 instead of 228 of the table's 672 candidates (`docs/validation.md`, "Link masses").
     pub link_density: f64,
     /// PD stiffness of every finger joint motor, N·m/rad. Menagerie's Shadow actuators use
     /// kp = 0.4–10; 10 is chosen so the squeeze offset yields a firm grip bounded by the torque
@@ -219,7 +223,7 @@ impl Default for SimConfig {
             solver_iterations: 8,
             object_mass_kg: 0.1,
             friction: 0.6,
-            link_density: 1000.0,
+            link_density: 2000.0,
             joint_stiffness: 10.0,
             joint_damping: 0.5,
             joint_max_torque: 0.5,

@@ -585,13 +585,20 @@ mod tests {
         assert_eq!(slippery, 0.0, "without friction nothing holds a load along the pads");
     }
 
+    /// The defaults with the gripper's pads at 1000 kg/m³, the density the settle-stop tests below
+    /// were calibrated at (their thresholds sit between the gripper's measured motions; the
+    /// default density is chosen for the Shadow Hand's masses, not the fixture's).
+    fn settle_test_config() -> SimConfig {
+        SimConfig { link_density: 1000.0, ..SimConfig::default() }
+    }
+
     /// A held object settles: with the settle stop (the default) the pushes of the gripper's box
     /// that come to rest end well before their 2 s, each with the verdict of the full push and
     /// nearly its final motion (extrapolated); a push that keeps creeping runs its duration.
     #[test]
     fn a_settled_push_stops_early_with_the_full_push_verdict() {
-        let settling = SimConfig::default();
-        assert!(settling.settle_checks > 0, "settling is on by default");
+        assert!(SimConfig::default().settle_checks > 0, "settling is on by default");
+        let settling = settle_test_config();
         let full = SimConfig { settle_checks: 0, ..settling.clone() };
         let total = (full.push_duration_s / full.dt).round() as usize;
         let mut early = 0;
@@ -623,7 +630,7 @@ mod tests {
     /// 2 s) are past 60 % of it and none stops early; with the whole limit as margin some do.
     #[test]
     fn a_push_near_a_threshold_does_not_settle_early() {
-        let tight = SimConfig { max_translation_mm: 4.0, ..SimConfig::default() };
+        let tight = SimConfig { max_translation_mm: 4.0, ..settle_test_config() };
         let total = (tight.push_duration_s / tight.dt).round() as usize;
         let near = gripper_pushes(&tight);
         assert!(near.iter().all(|p| p.steps == total), "{near:?}");
