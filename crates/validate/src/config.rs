@@ -145,6 +145,11 @@ pub struct SimConfig {
     /// 1000 (links of 4.5–13 g) the simulation converged more slowly and its default budget kept
     /// 140 instead of 228 of the table's 672 candidates (`docs/validation.md`, "Link masses").
     pub link_density: f64,
+    /// Armature (reflected rotor inertia) of every finger joint, kg·m²: added to the child
+    /// link's inertia about the joint's axis. MuJoCo's armature adds to the joint coordinate's
+    /// own inertia only; on the link it also adds to the parent chain's rotations about that axis,
+    /// an approximation that maximal coordinates cannot avoid.
+    pub joint_armature: f64,
     /// PD stiffness of every finger joint motor, N·m/rad. Menagerie's Shadow actuators use
     /// kp = 0.4–10; 10 is chosen so the squeeze offset yields a firm grip bounded by the torque
     /// limit. Below about kp = 10 with kd = 0.5 (e.g. kp = 5, kd = 0.1) rapier's force-based
@@ -224,6 +229,7 @@ impl Default for SimConfig {
             object_mass_kg: 0.1,
             friction: 0.6,
             link_density: 2000.0,
+            joint_armature: 0.0,
             joint_stiffness: 10.0,
             joint_damping: 0.5,
             joint_max_torque: 0.5,
@@ -298,6 +304,7 @@ impl ValidateConfig {
             ("pregrasp.max_opening_rad", self.pregrasp.max_opening_rad),
             ("sim.friction", self.sim.friction),
             ("sim.joint_damping", self.sim.joint_damping),
+            ("sim.joint_armature", self.sim.joint_armature),
             ("sim.gravity", self.sim.gravity),
         ];
         for (name, value) in non_negative {

@@ -177,6 +177,20 @@ impl World {
             } else {
                 RigidBodyBuilder::dynamic()
             };
+            let builder = match link.joint {
+                Some(joint) if config.joint_armature > 0.0 => {
+                    // Inertia about the joint's axis (through the link frame's origin), no mass.
+                    builder.additional_mass_properties(
+                        MassProperties::with_principal_inertia_frame(
+                            Point3::origin(),
+                            0.0,
+                            Vector3::new(config.joint_armature, 0.0, 0.0),
+                            x_to(&joint.axis_in_link),
+                        ),
+                    )
+                }
+                _ => builder,
+            };
             let body = builder.pose(link_poses[i]).can_sleep(false).build();
             let handle = bodies.insert(body);
             for shape in &link.shapes {
@@ -583,6 +597,55 @@ mod tests {
         assert!(strong > held, "4× the torque limit held {strong} N, the default {held} N");
         let slippery = gripper_holding_load(&SimConfig { friction: 0.0, ..defaults });
         assert_eq!(slippery, 0.0, "without friction nothing holds a load along the pads");
+    }
+
+    /// `sim.joint_armature` adds its inertia to each driven link about that link's joint axis,
+    /// and nothing about the perpendicular axes or to the mass.
+    #[test]
+    fn joint_armature_adds_inertia_about_the_joint_axis_only() {
+        let (object, hand, palm) = crate::fixtures::holding_scene();
+        use crate::object::ObjectGeometry;
+        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
+        let plain = SimConfig::default();
+        let armature = 1e-3;
+        let geared = SimConfig { joint_armature: armature, ..plain.clone() };
+        // rapier folds the colliders' and the additional mass properties together when it
+        // next steps; do it now.
+        let settled = |config: &SimConfig| {
+            let mut world = World::new(&hand, &sim_object, &palm, &[0.0; 4], config);
+            let handles: Vec<RigidBodyHandle> = world.bodies.iter().map(|(h, _)| h).collect();
+            for h in handles {
+                world.bodies[h].recompute_mass_properties_from_colliders(&world.colliders);
+            }
+            world
+        };
+        let (a, b) = (settled(&plain), settled(&geared));
+        let mut checked = 0;
+        // Bodies in insertion order: the links, then the object.
+        for (link, ((_, body_a), (_, body_b))) in
+            hand.links.iter().zip(a.bodies.iter().zip(b.bodies.iter()))
+        {
+            let Some(joint) = link.joint else { continue };
+            let (pa, pb) = (body_a.mass_properties(), body_b.mass_properties());
+            assert!((pa.local_mprops.mass() - pb.local_mprops.mass()).abs() < 1e-12);
+            let (ia, ib) = (
+                pa.local_mprops.reconstruct_inertia_matrix(),
+                pb.local_mprops.reconstruct_inertia_matrix(),
+            );
+            // The axis through the link frame's origin, in the body's local frame.
+            let axis = joint.axis_in_link.into_inner();
+            let about_axis = (axis.transpose() * (ib - ia) * axis)[0];
+            assert!(
+                (about_axis - armature).abs() < 1e-9 * armature.max(1.0),
+                "{}: {about_axis}",
+                link.name
+            );
+            let across = axis.cross(&Vector3::new(0.3, 0.5, 0.8)).normalize();
+            let about_across = (across.transpose() * (ib - ia) * across)[0];
+            assert!(about_across.abs() < 1e-9, "{}: {about_across}", link.name);
+            checked += 1;
+        }
+        assert_eq!(checked, 4, "every gripper joint checked");
     }
 
     /// The defaults with the gripper's pads at 1000 kg/m³, the density the settle-stop tests below
