@@ -11,6 +11,19 @@ use dexgrasp_validate::{
     record_pose, sim::DIRECTIONS, validate_records_with, HandSpec, ValidateConfig, Validator,
 };
 
+/// The built-in hand, the prepared example `name` and the index of its part `part_name`.
+fn example_part(
+    name: &str,
+    mesh: dexgrasp_mesh::RawMesh,
+    part_name: &str,
+) -> (HandModel, dexgrasp_mesh::PreparedObject, usize) {
+    let hand = HandModel::builtin("shadow_right").expect("built-in hand");
+    let loaded = LoadedObject::in_memory(name, mesh);
+    let object = prepare(loaded, &PrepareConfig::default()).expect("the example prepares");
+    let part = object.part_index(part_name).expect("the example has the part");
+    (hand, object, part)
+}
+
 /// Synthesizes the default `style` grasps `indices` (seed 0) on `part` of the example `name`, validates
 /// them with the default configuration, and re-simulates the first accepted one from scratch in
 /// every direction with `resim` (the default configuration, or a variant of its simulation):
@@ -23,10 +36,7 @@ fn accepted_resimulated(
     indices: std::ops::Range<u64>,
     resim: &ValidateConfig,
 ) -> Vec<(&'static str, GravityResult, GravityResult)> {
-    let hand = HandModel::builtin("shadow_right").expect("built-in hand");
-    let loaded = LoadedObject::in_memory(name, mesh);
-    let object = prepare(loaded, &PrepareConfig::default()).expect("the example prepares");
-    let part = object.part_index(part_name).expect("the example has the part");
+    let (hand, object, part) = example_part(name, mesh, part_name);
     let config = SynthConfig::default();
     let candidates =
         synthesize(&object, &hand, part, style, indices, 0, &config).expect("synthesis");
@@ -121,10 +131,7 @@ fn an_accepted_bottle_body_pinch_holds_for_the_full_push_in_all_six_directions_f
 /// default pinches: quick quality 96 against 9, 23 valid against 0; on these 16, 16 against 1).
 #[test]
 fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
-    let hand = HandModel::builtin("shadow_right").expect("built-in hand");
-    let loaded = LoadedObject::in_memory("bottle", examples::bottle());
-    let object = prepare(loaded, &PrepareConfig::default()).expect("the example prepares");
-    let part = object.part_index("body").expect("the bottle has a body");
+    let (hand, object, part) = example_part("bottle", examples::bottle(), "body");
     let passing = |config: &SynthConfig| {
         let candidates =
             synthesize(&object, &hand, part, Style::Pinch, 0..16, 0, config).expect("synthesis");
@@ -150,10 +157,7 @@ fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
 /// and 96, and again none accepted at 8 and rejected with more iterations).
 #[test]
 fn the_default_solver_budget_accepts_only_grasps_a_converged_simulation_accepts() {
-    let hand = HandModel::builtin("shadow_right").expect("built-in hand");
-    let loaded = LoadedObject::in_memory("hammer", examples::hammer());
-    let object = prepare(loaded, &PrepareConfig::default()).expect("the example prepares");
-    let part = object.part_index("handle").expect("the example has the part");
+    let (hand, object, part) = example_part("hammer", examples::hammer(), "handle");
     let config = SynthConfig::default();
     let candidates =
         synthesize(&object, &hand, part, Style::Wrap, 0..24, 0, &config).expect("synthesis");
