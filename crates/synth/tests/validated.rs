@@ -24,6 +24,19 @@ fn example_part(
     (hand, object, part)
 }
 
+/// The default `style` candidates `indices` (seed 0) on `part`, as records.
+fn candidate_records(
+    hand: &HandModel,
+    object: &dexgrasp_mesh::PreparedObject,
+    part: usize,
+    style: Style,
+    indices: std::ops::Range<u64>,
+) -> Vec<GraspRecord> {
+    let config = SynthConfig::default();
+    let candidates = synthesize(object, hand, part, style, indices, 0, &config).expect("synthesis");
+    candidates.iter().map(|c| candidate_record(object, hand, part, style, 0, &config, c)).collect()
+}
+
 /// Synthesizes the default `style` grasps `indices` (seed 0) on `part` of the example `name`, validates
 /// them with the default configuration, and re-simulates the first accepted one from scratch in
 /// every direction with `resim` (the default configuration, or a variant of its simulation):
@@ -37,13 +50,7 @@ fn accepted_resimulated(
     resim: &ValidateConfig,
 ) -> Vec<(&'static str, GravityResult, GravityResult)> {
     let (hand, object, part) = example_part(name, mesh, part_name);
-    let config = SynthConfig::default();
-    let candidates =
-        synthesize(&object, &hand, part, style, indices, 0, &config).expect("synthesis");
-    let mut records: Vec<GraspRecord> = candidates
-        .iter()
-        .map(|c| candidate_record(&object, &hand, part, style, 0, &config, c))
-        .collect();
+    let mut records = candidate_records(&hand, &object, part, style, indices);
     let spec = HandSpec::from_model(&hand).expect("hand spec");
     let validator =
         Validator::new(&object, spec.clone(), ValidateConfig::default()).expect("validator");
@@ -158,13 +165,7 @@ fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
 #[test]
 fn the_default_solver_budget_accepts_only_grasps_a_converged_simulation_accepts() {
     let (hand, object, part) = example_part("hammer", examples::hammer(), "handle");
-    let config = SynthConfig::default();
-    let candidates =
-        synthesize(&object, &hand, part, Style::Wrap, 0..24, 0, &config).expect("synthesis");
-    let records: Vec<GraspRecord> = candidates
-        .iter()
-        .map(|c| candidate_record(&object, &hand, part, Style::Wrap, 0, &config, c))
-        .collect();
+    let records = candidate_records(&hand, &object, part, Style::Wrap, 0..24);
     let spec = HandSpec::from_model(&hand).expect("hand spec");
     let verdicts = |validate: ValidateConfig| -> Vec<bool> {
         let validator = Validator::new(&object, spec.clone(), validate).expect("validator");

@@ -40,8 +40,9 @@ pub struct Args {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Validation configuration, JSON (TOML when the name ends in `.toml`): any subset of the
-    /// fields of `ValidateConfig`, the rest at their defaults (`docs/validation.md`). E.g. `{"sim":{"solver_iterations":32}}`, the
-    /// converged solver budget recommended for grasps from elsewhere.
+    /// fields of `ValidateConfig`, the rest at their defaults (`docs/validation.md`). E.g.
+    /// `{"sim":{"solver_iterations":32}}`, the converged solver budget recommended for grasps
+    /// from elsewhere.
     #[arg(long)]
     pub config: Option<PathBuf>,
 }
