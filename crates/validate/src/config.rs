@@ -201,6 +201,18 @@ pub struct SimConfig {
     /// it is simulated to the end. A held object can still slip late: one hammer-handle wrap
     /// rested at 12° after 0.4 s and turned to 21° by 2 s. In (0, 1].
     pub settle_margin: f64,
+    /// A push that ends between [`settle_margin`](Self::settle_margin) and
+    /// [`settle_near_margin`](Self::settle_near_margin) of the thresholds settles only once the
+    /// object was still over this many consecutive check intervals (3: 0.6 s at rest); 0 never
+    /// (such pushes run their full duration). Most passing pushes that end there do so because
+    /// the closing had already turned the object by 9–14°: they are at rest from the push's
+    /// start, and running each to 2 s cost a third of the push steps. `docs/validation.md`,
+    /// "Settled stop near a threshold", has the measured agreement with full pushes.
+    pub settle_near_checks: usize,
+    /// Upper bound of the near band, as a fraction of the thresholds (0.9: 45 mm and 13.5°):
+    /// closer than this a push always runs to its end. In (0, 1]; at or below
+    /// [`settle_margin`](Self::settle_margin) there is no near band.
+    pub settle_near_margin: f64,
     /// How the finger links are joined and driven in rapier (see `sim.rs`).
     pub articulation: Articulation,
     /// Time constant `T` of the joint servos of [`Articulation::Impulse`], seconds: a free
@@ -244,6 +256,8 @@ impl Default for SimConfig {
             settle_translation_mm: 0.2,
             settle_rotation_deg: 0.2,
             settle_margin: 0.6,
+            settle_near_checks: 3,
+            settle_near_margin: 0.9,
             all_directions: false,
             articulation: Articulation::Impulse,
             servo_time_constant_s: 0.02,
@@ -322,6 +336,13 @@ impl ValidateConfig {
                 message: format!("must be in (0, 1], got {margin}"),
             });
         }
+        let near = self.sim.settle_near_margin;
+        if !(near > 0.0 && near <= 1.0) {
+            return Err(crate::ValidateError::Config {
+                field: "sim.settle_near_margin".to_owned(),
+                message: format!("must be in (0, 1], got {near}"),
+            });
+        }
         let counts = [
             ("q1.pyramid_edges", self.q1.pyramid_edges, 3),
             ("sim.solver_iterations", self.sim.solver_iterations, 1),
@@ -361,9 +382,14 @@ mod tests {
             config.sim.settle_margin = margin;
             assert_eq!(rejected_field(&config).as_deref(), Some("sim.settle_margin"), "{margin}");
         }
+        for near in [0.0, 1.01, f64::NAN] {
+            let mut config = ValidateConfig::default();
+            config.sim.settle_near_margin = near;
+            assert_eq!(rejected_field(&config).as_deref(), Some("sim.settle_near_margin"), "{near}");
+        }
         let mut whole = ValidateConfig::default();
         whole.sim.settle_margin = 1.0;
-        assert!(whole.check().is_ok());
+        assert!(whole.check().is_ok(), "a near band below the margin is empty, not an error");
         let mut config = ValidateConfig::default();
         config.sim.dt = f64::INFINITY;
         assert_eq!(rejected_field(&config).as_deref(), Some("sim.dt"));

@@ -444,10 +444,18 @@ impl World {
                 // The motion at the push's end if it went on at this interval's rate.
                 let intervals_left = (total - done) as f64 / interval as f64;
                 let end = (t + step_mm * intervals_left, r + step_deg * intervals_left);
-                let margin = self.config.settle_margin;
-                let far_from_thresholds = end.0 < margin * self.config.max_translation_mm
-                    && end.1 < margin * self.config.max_rotation_deg;
-                if still >= self.config.settle_checks && far_from_thresholds {
+                let below = |fraction: f64| {
+                    end.0 < fraction * self.config.max_translation_mm
+                        && end.1 < fraction * self.config.max_rotation_deg
+                };
+                // Far from the thresholds one still interval will do; in the near band the
+                // object must have been still for longer (a held object can still slip late).
+                let far = still >= self.config.settle_checks && below(self.config.settle_margin);
+                let near_checks = self.config.settle_near_checks;
+                let near = near_checks > 0
+                    && still >= near_checks.max(self.config.settle_checks)
+                    && below(self.config.settle_near_margin);
+                if far || near {
                     settled = Some(end);
                     break;
                 }
@@ -688,17 +696,35 @@ mod tests {
         assert!(early >= 3, "{early} of 6 pushes settled early");
     }
 
-    /// A push whose extrapolated motion ends near a threshold is simulated to its end, however
-    /// still the object is: with a 4 mm translation limit the gripper's pushes (2.5–2.9 mm at
-    /// 2 s) are past 60 % of it and none stops early; with the whole limit as margin some do.
+    /// A push whose extrapolated motion ends near a threshold settles only after a longer rest:
+    /// with a 4 mm translation limit the gripper's pushes (2.5–2.9 mm at 2 s) are past 60 % of
+    /// it. Without the near band none stops early; with it (up to 90 %: 3.6 mm) those that stop
+    /// do so only after three still intervals, with the full push's verdict; with the whole
+    /// limit as margin one interval will do.
     #[test]
-    fn a_push_near_a_threshold_does_not_settle_early() {
+    fn a_push_near_a_threshold_settles_only_after_a_longer_rest() {
         let tight = SimConfig { max_translation_mm: 4.0, ..settle_test_config() };
         let total = (tight.push_duration_s / tight.dt).round() as usize;
-        let near = gripper_pushes(&tight);
-        assert!(near.iter().all(|p| p.steps == total), "{near:?}");
+        let interval = tight.check_every_steps;
+        let full = gripper_pushes(&SimConfig { settle_checks: 0, ..tight.clone() });
+        let no_band = gripper_pushes(&SimConfig { settle_near_checks: 0, ..tight.clone() });
+        assert!(no_band.iter().all(|p| p.steps == total), "{no_band:?}");
+        let empty_band = gripper_pushes(&SimConfig { settle_near_margin: 0.5, ..tight.clone() });
+        assert_eq!(empty_band, no_band, "a near band below the margin is empty");
+
+        let near_checks = tight.settle_near_checks;
+        assert!(near_checks > tight.settle_checks, "the near band asks for a longer rest");
+        let banded = gripper_pushes(&tight);
+        assert!(banded.iter().any(|p| p.steps < total), "{banded:?}");
+        for ((name, _), (p, f)) in DIRECTIONS.iter().zip(banded.iter().zip(&full)) {
+            assert_eq!(p.ok, f.ok, "{name}: {p:?} vs the full push {f:?}");
+            if p.steps < total {
+                assert!(p.steps >= near_checks * interval, "{name}: stopped after {}", p.steps);
+                assert!(p.translation_mm >= 0.6 * 4.0, "{name}: {p:?} is not in the band");
+            }
+        }
         let loose = gripper_pushes(&SimConfig { settle_margin: 1.0, ..tight });
-        assert!(loose.iter().any(|p| p.steps < total), "{loose:?}");
+        assert!(loose.iter().any(|p| p.steps < near_checks * interval), "{loose:?}");
     }
 
     /// An object the closing already carried out of bounds fails every push before its first
