@@ -385,7 +385,11 @@ mod tests {
         for near in [0.0, 1.01, f64::NAN] {
             let mut config = ValidateConfig::default();
             config.sim.settle_near_margin = near;
-            assert_eq!(rejected_field(&config).as_deref(), Some("sim.settle_near_margin"), "{near}");
+            assert_eq!(
+                rejected_field(&config).as_deref(),
+                Some("sim.settle_near_margin"),
+                "{near}"
+            );
         }
         let mut whole = ValidateConfig::default();
         whole.sim.settle_margin = 1.0;

@@ -97,6 +97,9 @@ impl SimObject {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct PushOutcome {
     pub ok: bool,
+    /// The simulation produced a non-finite body state (it failed numerically): the push fails
+    /// and reports the object's motion at its last finite state.
+    pub unstable: bool,
     pub translation_mm: f64,
     pub rotation_deg: f64,
     /// Steps simulated (fewer than the push's duration when it failed or settled early).
@@ -124,6 +127,11 @@ pub(crate) struct World {
     /// Object pose before closing (the identity: its normalised frame is the world).
     object_start: Isometry3<f64>,
     config: SimConfig,
+    /// The object's pose after the last step that left every body finite.
+    object_last_finite: Isometry3<f64>,
+    /// Set when a step left a body with a non-finite pose or velocity; no step runs after it
+    /// (rapier's broad phase would panic on it).
+    unstable: bool,
 }
 
 /// A driven finger joint.
@@ -285,6 +293,8 @@ impl World {
             pregrasp: pregrasp.to_vec(),
             targets: vec![0.0; pregrasp.len()],
             object_start,
+            object_last_finite: object_start,
+            unstable: false,
             config: config.clone(),
         }
     }
@@ -339,6 +349,9 @@ impl World {
         let gravity = Vector3::zeros();
         let servos = self.config.articulation == Articulation::Impulse;
         for _ in 0..steps {
+            if self.unstable {
+                return;
+            }
             if servos {
                 self.update_servos();
             }
@@ -356,6 +369,11 @@ impl World {
                 &(),
                 &(),
             );
+            if self.bodies.iter().all(|(_, b)| finite_state(b)) {
+                self.object_last_finite = *self.bodies[self.object].position();
+            } else {
+                self.unstable = true;
+            }
         }
     }
 
@@ -382,6 +400,7 @@ impl World {
     }
 
     /// Object displacement since the start: centre-of-mass translation (mm) and rotation (deg).
+    /// After a numerical failure, the displacement at the last finite state.
     pub(crate) fn object_motion(&self) -> (f64, f64) {
         self.object_motion_since(&self.object_start)
     }
@@ -389,9 +408,10 @@ impl World {
     /// Object displacement from the pose `from` to its current pose, as [`Self::object_motion`].
     fn object_motion_since(&self, from: &Isometry3<f64>) -> (f64, f64) {
         let body = &self.bodies[self.object];
+        let now = if self.unstable { &self.object_last_finite } else { body.position() };
         let com_in_body = body.mass_properties().local_mprops.local_com;
-        let moved = body.position() * com_in_body - from * com_in_body;
-        let turned = from.rotation.inverse() * body.rotation();
+        let moved = now * com_in_body - from * com_in_body;
+        let turned = from.rotation.inverse() * now.rotation;
         (moved.norm() * 1e3, turned.angle().to_degrees())
     }
 
@@ -418,13 +438,13 @@ impl World {
         // The closing alone may have carried the object out of bounds (the motion is measured
         // from its pose before closing): such a push fails before its first step.
         let (t, r) = self.object_motion();
-        if self.within_thresholds(t, r) {
+        if !self.unstable && self.within_thresholds(t, r) {
             while done < total {
                 let chunk = interval.min(total - done);
                 self.step(&mut pipeline, chunk);
                 done += chunk;
                 let (t, r) = self.object_motion();
-                if !self.within_thresholds(t, r) {
+                if self.unstable || !self.within_thresholds(t, r) {
                     break;
                 }
                 if self.config.settle_checks == 0 {
@@ -464,12 +484,22 @@ impl World {
         // A settled push reports the motion extrapolated to its end, not the motion so far.
         let (translation_mm, rotation_deg) = settled.unwrap_or_else(|| self.object_motion());
         PushOutcome {
-            ok: self.within_thresholds(translation_mm, rotation_deg),
+            ok: !self.unstable && self.within_thresholds(translation_mm, rotation_deg),
+            unstable: self.unstable,
             translation_mm,
             rotation_deg,
             steps: done,
         }
     }
+}
+
+/// Whether a body's pose and velocities are all finite.
+fn finite_state(body: &RigidBody) -> bool {
+    let pose = body.position();
+    pose.translation.vector.iter().all(|v| v.is_finite())
+        && pose.rotation.coords.iter().all(|v| v.is_finite())
+        && body.linvel().iter().all(|v| v.is_finite())
+        && body.angvel().iter().all(|v| v.is_finite())
 }
 
 /// Runs the whole gravity test: closing, then each direction from a clone of the closed world.
@@ -725,6 +755,34 @@ mod tests {
         }
         let loose = gripper_pushes(&SimConfig { settle_margin: 1.0, ..tight });
         assert!(loose.iter().any(|p| p.steps < near_checks * interval), "{loose:?}");
+    }
+
+    /// A simulation that fails numerically fails the push instead of panicking: with a
+    /// non-finite velocity on the held box the push stops after the step that produced the
+    /// non-finite pose, reports the box's motion at its last finite state (finite, so records
+    /// stay valid JSON) and runs no further step; its clones fail without stepping.
+    #[test]
+    fn a_numerical_blow_up_fails_the_push_with_finite_figures() {
+        let world = closed_gripper(&SimConfig::default());
+        let mut broken = world.clone();
+        let body = broken.object;
+        broken.bodies[body].set_linvel(Vector3::new(f64::NAN, 0.0, 0.0), true);
+        for (name, dir) in DIRECTIONS {
+            let outcome = broken.clone().push(Vector3::from(dir));
+            assert!(outcome.unstable && !outcome.ok, "{name}: {outcome:?}");
+            assert!(outcome.steps <= world.config.check_every_steps, "{name}: {outcome:?}");
+            assert!(
+                outcome.translation_mm.is_finite() && outcome.rotation_deg.is_finite(),
+                "{name}: {outcome:?}"
+            );
+            let held = world.clone().push(Vector3::from(dir));
+            assert!(held.ok && !held.unstable, "{name}: the intact world holds: {held:?}");
+        }
+        let mut after = broken.clone();
+        after.step(&mut PhysicsPipeline::new(), 1);
+        assert!(after.unstable);
+        let again = after.clone().push(Vector3::x());
+        assert!(again.unstable && again.steps == 0, "{again:?}");
     }
 
     /// An object the closing already carried out of bounds fails every push before its first

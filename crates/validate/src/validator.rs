@@ -28,6 +28,9 @@ pub const REASON_PART_ALIGNMENT: &str = "part_alignment";
 pub const REASON_JOINT_LIMITS: &str = "joint_limits";
 /// Reason code: the pose has a non-finite value or a non-unit quaternion.
 pub const REASON_INVALID_POSE: &str = "invalid_pose";
+/// Reason code: the rigid-body simulation failed numerically (a body's state became
+/// non-finite); the grasp is rejected rather than the run aborted.
+pub const REASON_SIMULATION_UNSTABLE: &str = "simulation_unstable";
 /// Prefix of the per-direction gravity reason codes (`gravity_+x`, …).
 pub const REASON_GRAVITY_PREFIX: &str = "gravity_";
 
@@ -164,7 +167,11 @@ impl<'a> Validator<'a> {
                     &self.config.sim,
                 );
                 for (direction, outcome) in outcomes {
-                    if !outcome.ok {
+                    if outcome.unstable {
+                        if !reasons.iter().any(|r| r == REASON_SIMULATION_UNSTABLE) {
+                            reasons.push(REASON_SIMULATION_UNSTABLE.to_owned());
+                        }
+                    } else if !outcome.ok {
                         reasons.push(format!("{REASON_GRAVITY_PREFIX}{direction}"));
                     }
                     gravity.insert(
