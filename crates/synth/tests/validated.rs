@@ -100,10 +100,10 @@ fn an_accepted_hammer_handle_wrap_holds_in_all_six_directions_from_a_fresh_start
 
 #[test]
 fn an_accepted_mug_body_wrap_holds_for_the_full_push_in_all_six_directions_from_a_fresh_start() {
-    // 4 of the first 48 default mug-body wraps are accepted (indices 0, 7, 38 and 46, measured
-    // with `TUNE_CONTACTS=48 cargo run -p dexgrasp-synth --example tune -- mug body wrap 48`);
-    // this takes 0 (moved at most 5 mm and 5°). It is re-simulated with every push run for its
-    // whole 2 s (no settled stop), the protocol's own check.
+    // 5 of the first 8 default mug-body wraps are accepted (indices 2–6, measured with
+    // `TUNE_CONTACTS=8 cargo run -p dexgrasp-synth --example tune -- mug body wrap 8`); this
+    // takes the first. It is re-simulated with every push run for its whole 2 s (no settled
+    // stop), the protocol's own check.
     let mut full = ValidateConfig::default();
     full.sim.settle_checks = 0;
     full.sim.all_directions = true;
@@ -117,10 +117,10 @@ fn an_accepted_mug_body_wrap_holds_for_the_full_push_in_all_six_directions_from_
 #[test]
 fn an_accepted_bottle_body_pinch_holds_for_the_full_push_in_all_six_directions_from_a_fresh_start()
 {
-    // 2 of the first 16 default bottle-body pinches are accepted (indices 14 and 15, measured
-    // with `TUNE_CONTACTS=16 cargo run -p dexgrasp-synth --example tune -- bottle body pinch
-    // 16`); this takes 14 (thumb and middle finger within 2 mm, moved at most 8 mm and 9°),
-    // re-simulated with every push run for its whole 2 s.
+    // Both of the default bottle-body pinches 14 and 15 are accepted (measured with
+    // `TUNE_CONTACTS=16 cargo run -p dexgrasp-synth --example tune -- bottle body pinch 16`);
+    // this takes 14 (thumb and middle finger, moved at most 7 mm and 8°), re-simulated with
+    // every push run for its whole 2 s.
     let mut full = ValidateConfig::default();
     full.sim.settle_checks = 0;
     full.sim.all_directions = true;
@@ -184,4 +184,56 @@ fn the_default_solver_budget_accepts_only_grasps_a_converged_simulation_accepts(
             "wrap {i} is accepted at the default budget but not at 4× the iterations"
         );
     }
+}
+
+/// The settled stop is an approximation that must not accept what the full protocol rejects:
+/// every grasp the default configuration accepts among the first 16 bottle-body pinches also
+/// passes with every push simulated for its whole 2 s. The bottle's pinches are where the near
+/// band (`sim.settle_near_checks`) matters most (their closing turns the bottle by 9–14°), and
+/// the test checks that some accepted push ends in it. Measured: 9 of the 16 accepted either
+/// way (`docs/validation.md`, "Speed").
+#[test]
+fn the_settled_stop_accepts_only_grasps_the_full_pushes_accept() {
+    let (hand, object, part) = example_part("bottle", examples::bottle(), "body");
+    let records = candidate_records(&hand, &object, part, Style::Pinch, 0..16);
+    let spec = HandSpec::from_model(&hand).expect("hand spec");
+    let validated = |validate: ValidateConfig| -> Vec<GraspRecord> {
+        let validator = Validator::new(&object, spec.clone(), validate).expect("validator");
+        let mut records = records.clone();
+        validate_records_with(&validator, &mut records).expect("validation");
+        records
+    };
+    let default = validated(ValidateConfig::default());
+    let mut full = ValidateConfig::default();
+    full.sim.settle_checks = 0;
+    let full = validated(full);
+    let sim = ValidateConfig::default().sim;
+    let (low, high) = (sim.settle_margin, sim.settle_near_margin);
+    let mut in_band = 0;
+    let mut accepted = 0;
+    for (i, (d, f)) in default.iter().zip(&full).enumerate() {
+        let (d, f) =
+            (d.validation.as_ref().expect("validated"), f.validation.as_ref().expect("validated"));
+        if !d.valid {
+            continue;
+        }
+        accepted += 1;
+        assert!(
+            f.valid,
+            "pinch {i} is accepted with the settled stop but not with full pushes: {:?}",
+            f.reasons
+        );
+        in_band += d
+            .gravity
+            .values()
+            .filter(|g| {
+                let t = g.translation_mm / sim.max_translation_mm;
+                let r = g.rotation_deg / sim.max_rotation_deg;
+                let worst = t.max(r);
+                worst >= low && worst < high
+            })
+            .count();
+    }
+    assert!(accepted >= 4, "only {accepted} of 16 bottle-body pinches accepted");
+    assert!(in_band > 0, "no accepted push ends in the near band");
 }
