@@ -37,6 +37,20 @@ fn candidate_records(
     candidates.iter().map(|c| candidate_record(object, hand, part, style, 0, &config, c)).collect()
 }
 
+/// A copy of `records` validated on `object` with `config`.
+fn validated_copy(
+    object: &dexgrasp_mesh::PreparedObject,
+    hand: &HandModel,
+    records: &[GraspRecord],
+    config: ValidateConfig,
+) -> Vec<GraspRecord> {
+    let spec = HandSpec::from_model(hand).expect("hand spec");
+    let validator = Validator::new(object, spec, config).expect("validator");
+    let mut records = records.to_vec();
+    validate_records_with(&validator, &mut records).expect("validation");
+    records
+}
+
 /// Synthesizes the default `style` grasps `indices` (seed 0) on `part` of the example `name`, validates
 /// them with the default configuration, and re-simulates the first accepted one from scratch in
 /// every direction with `resim` (the default configuration, or a variant of its simulation):
@@ -166,11 +180,8 @@ fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
 fn the_default_solver_budget_accepts_only_grasps_a_converged_simulation_accepts() {
     let (hand, object, part) = example_part("hammer", examples::hammer(), "handle");
     let records = candidate_records(&hand, &object, part, Style::Wrap, 0..24);
-    let spec = HandSpec::from_model(&hand).expect("hand spec");
     let verdicts = |validate: ValidateConfig| -> Vec<bool> {
-        let validator = Validator::new(&object, spec.clone(), validate).expect("validator");
-        let mut records = records.clone();
-        validate_records_with(&validator, &mut records).expect("validation");
+        let records = validated_copy(&object, &hand, &records, validate);
         records.iter().map(|r| r.validation.as_ref().expect("validated").valid).collect()
     };
     let default = verdicts(ValidateConfig::default());
@@ -196,17 +207,10 @@ fn the_default_solver_budget_accepts_only_grasps_a_converged_simulation_accepts(
 fn the_settled_stop_accepts_only_grasps_the_full_pushes_accept() {
     let (hand, object, part) = example_part("bottle", examples::bottle(), "body");
     let records = candidate_records(&hand, &object, part, Style::Pinch, 0..16);
-    let spec = HandSpec::from_model(&hand).expect("hand spec");
-    let validated = |validate: ValidateConfig| -> Vec<GraspRecord> {
-        let validator = Validator::new(&object, spec.clone(), validate).expect("validator");
-        let mut records = records.clone();
-        validate_records_with(&validator, &mut records).expect("validation");
-        records
-    };
-    let default = validated(ValidateConfig::default());
+    let default = validated_copy(&object, &hand, &records, ValidateConfig::default());
     let mut full = ValidateConfig::default();
     full.sim.settle_checks = 0;
-    let full = validated(full);
+    let full = validated_copy(&object, &hand, &records, full);
     let sim = ValidateConfig::default().sim;
     let (low, high) = (sim.settle_margin, sim.settle_near_margin);
     let mut in_band = 0;
