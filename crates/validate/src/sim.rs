@@ -247,6 +247,9 @@ impl World {
                         data
                     }
                 };
+                // Joints are inserted palm first (parents before children), and rapier solves
+                // them in that order: inserted tip first the default budget kept 11 instead of
+                // 32 of 96 hammer-handle wraps and 49 instead of 68 bottle-body pinches.
                 let joint_handle = match config.articulation {
                     Articulation::Impulse => DrivenJoint::Impulse(impulse_joints.insert(
                         handles[parent],
