@@ -206,8 +206,8 @@ pub struct SimConfig {
     /// object was still over this many consecutive check intervals (3: 0.6 s at rest); 0 never
     /// (such pushes run their full duration). Most passing pushes that end there do so because
     /// the closing had already turned the object by 9–14°: they are at rest from the push's
-    /// start, and running each to 2 s cost a third of the push steps. `docs/validation.md`,
-    /// "Settled stop near a threshold", has the measured agreement with full pushes.
+    /// start, and running each to 2 s cost a third of the push steps. `docs/validation.md` (the
+    /// settled-stop row and "Speed") has the measured agreement with full pushes.
     pub settle_near_checks: usize,
     /// Upper bound of the near band, as a fraction of the thresholds (0.9: 45 mm and 13.5°):
     /// closer than this a push always runs to its end. In (0, 1]; at or below
@@ -329,19 +329,17 @@ impl ValidateConfig {
                 });
             }
         }
-        let margin = self.sim.settle_margin;
-        if !(margin > 0.0 && margin <= 1.0) {
-            return Err(crate::ValidateError::Config {
-                field: "sim.settle_margin".to_owned(),
-                message: format!("must be in (0, 1], got {margin}"),
-            });
-        }
-        let near = self.sim.settle_near_margin;
-        if !(near > 0.0 && near <= 1.0) {
-            return Err(crate::ValidateError::Config {
-                field: "sim.settle_near_margin".to_owned(),
-                message: format!("must be in (0, 1], got {near}"),
-            });
+        let fractions = [
+            ("sim.settle_margin", self.sim.settle_margin),
+            ("sim.settle_near_margin", self.sim.settle_near_margin),
+        ];
+        for (name, value) in fractions {
+            if !(value > 0.0 && value <= 1.0) {
+                return Err(crate::ValidateError::Config {
+                    field: name.to_owned(),
+                    message: format!("must be in (0, 1], got {value}"),
+                });
+            }
         }
         let counts = [
             ("q1.pyramid_edges", self.q1.pyramid_edges, 3),

@@ -753,7 +753,10 @@ mod tests {
             assert_eq!(p.ok, f.ok, "{name}: {p:?} vs the full push {f:?}");
             if p.steps < total {
                 assert!(p.steps >= near_checks * interval, "{name}: stopped after {}", p.steps);
-                assert!(p.translation_mm >= 0.6 * 4.0, "{name}: {p:?} is not in the band");
+                assert!(
+                    p.translation_mm >= tight.settle_margin * tight.max_translation_mm,
+                    "{name}: {p:?} is not in the band"
+                );
             }
         }
         let loose = gripper_pushes(&SimConfig { settle_margin: 1.0, ..tight });
