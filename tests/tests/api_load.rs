@@ -31,6 +31,8 @@ use dexgrasp_store::{PgStore, PgStoreConfig};
 use serde_json::{json, Value};
 
 const CLIENTS: usize = 64;
+/// Consecutive grasps of one object and style in the loaded table.
+const RUN: usize = 100;
 /// Thread name of the load generator's runtime (its CPU time is told apart from the server's).
 const CLIENT_THREAD: &str = "load-client";
 
@@ -150,9 +152,11 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
         .unwrap();
     let batch = created["id"].as_str().expect("batch id").to_owned();
 
-    // Grasps: object g % 4, style (g / 4) % 2 (independent of the object, so the filtered
-    // selection below is an eighth of the rows times the q1 share), q1 in [0, 0.1), pen in
-    // [0, 5) mm.
+    // Grasps in runs of RUN consecutive rows of one object and style, as completions store
+    // them (a validation shard of 250 initial poses keeps ~85 valid grasps): run r = g / RUN
+    // has object r % 4 and style (r / 4) % 2 (independent of the object, so the filtered
+    // selection below is an eighth of the rows times the q1 share); q1 in [0, 0.1), pen in
+    // [0, 5) mm, varying row by row.
     // Each row's record is a whole validated record unless `DEXGRASP_API_LOAD_RECORD=small`
     // asks for a 13-joint candidate without validation (~0.45 kB): the store's fixture, with the
     // Shadow hand's 22 joints at full precision in `joints`, `pregrasp` and `squeeze`, ~3.2 kB
@@ -189,8 +193,9 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
         let mut columns = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let (mut index, mut packed, mut text) = (Vec::new(), Vec::new(), Vec::new());
         for g in rows {
-            let (object, category) = &objects[g % 4];
-            let style = if (g / 4) % 2 == 0 { "wrap" } else { "pinch" };
+            let run = g / RUN;
+            let (object, category) = &objects[run % 4];
+            let style = if (run / 4) % 2 == 0 { "wrap" } else { "pinch" };
             let mut grasp = record.clone();
             grasp.object = category.clone();
             grasp.style = style.into();
@@ -236,6 +241,8 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
         .rows_affected();
     }
     assert_eq!(inserted as usize, grasps);
+    // Rows written with plain SQL get their blocks (migration 0010) in one pass.
+    sqlx::query("SELECT rebuild_grasp_blocks()").execute(db.pool()).await.expect("blocks");
     eprintln!(
         "inserted {grasps} grasps (records stored as {} of {:.0} bytes, {} bytes as JSON) in {:.1?}",
         if as_text { "text" } else { "packed" },
@@ -247,14 +254,16 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
     // rather than have autovacuum do it during the run, and write the loaded pages out (a
     // checkpoint needs a privileged role; without one the checkpointer does it in the
     // background).
-    sqlx::query("VACUUM (ANALYZE) grasps").execute(db.pool()).await.unwrap();
-    let (table, indexes): (i64, i64) =
-        sqlx::query_as("SELECT pg_table_size('grasps'), pg_indexes_size('grasps')")
-            .fetch_one(db.pool())
-            .await
-            .unwrap();
+    sqlx::query("VACUUM (ANALYZE) grasps, grasp_blocks").execute(db.pool()).await.unwrap();
+    let (table, indexes): (i64, i64) = sqlx::query_as(
+        "SELECT pg_table_size('grasps'), \
+                    pg_indexes_size('grasps') + pg_total_relation_size('grasp_blocks')",
+    )
+    .fetch_one(db.pool())
+    .await
+    .unwrap();
     eprintln!(
-        "disk per grasp: {:.0} bytes of table, {:.0} bytes of indexes",
+        "disk per grasp: {:.0} bytes of table, {:.0} bytes of indexes and blocks",
         table as f64 / grasps.max(1) as f64,
         indexes as f64 / grasps.max(1) as f64
     );

@@ -120,6 +120,8 @@ async fn legacy_text_rows_read_as_before(
         .fetch_one(db.pool())
         .await
         .expect("legacy row");
+    // Rows written with plain SQL join the filtered reads once their blocks are rebuilt.
+    sqlx::query("SELECT rebuild_grasp_blocks()").execute(db.pool()).await.expect("blocks");
     let row = dexgrasp_store::read::grasp_by_id(db.pool(), id).await.expect("read").expect("row");
     assert_eq!(row.record_json, text);
     let stored = store.object_grasps(object).await.expect("object grasps");
@@ -335,22 +337,23 @@ async fn every_filtered_page_is_read_in_id_order() {
     sqlx::query(
         "INSERT INTO grasps (object_id, batch_id, category, part, style, q1, pen_mm, spen_mm, \
                              contact_fingers, seed, init_index, valid, record) \
-         SELECT ($1::uuid[])[g % 4 + 1], $2, (ARRAY['mug','bottle','knife','bowl'])[g % 4 + 1], \
-                (ARRAY['body','handle'])[g / 4 % 2 + 1], \
-                CASE WHEN g / 8 % 2 = 0 THEN 'wrap' ELSE 'pinch' END, \
+         SELECT ($1::uuid[])[r % 4 + 1], $2, (ARRAY['mug','bottle','knife','bowl'])[r % 4 + 1], \
+                (ARRAY['body','handle'])[r / 4 % 2 + 1], \
+                CASE WHEN r / 8 % 2 = 0 THEN 'wrap' ELSE 'pinch' END, \
                 (g % 100) / 1000.0, (g % 50) / 10.0, 0.0, \
-                CASE WHEN g / 8 % 2 = 0 THEN ARRAY['thumb','index','middle','ring','little','palm'] \
+                CASE WHEN r / 8 % 2 = 0 THEN ARRAY['thumb','index','middle','ring','little','palm'] \
                      WHEN g % 7 = 0 THEN ARRAY['thumb','index','little'] \
                      ELSE ARRAY['thumb','index','middle'] END, \
                 1, g, g % 3 > 0, '{}' \
-         FROM generate_series(0, 49999) AS g",
+         FROM generate_series(0, 49999) AS g, LATERAL (SELECT g / 64 AS r) AS run",
     )
     .bind(&objects)
     .bind(batch)
     .execute(db.pool())
     .await
     .expect("insert grasps");
-    sqlx::query("ANALYZE grasps").execute(db.pool()).await.expect("analyze");
+    sqlx::query("SELECT rebuild_grasp_blocks()").execute(db.pool()).await.expect("blocks");
+    sqlx::query("ANALYZE grasps, grasp_blocks").execute(db.pool()).await.expect("analyze");
 
     let fingers = |f: &[&str]| f.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let cases = [
@@ -436,5 +439,267 @@ async fn every_filtered_page_is_read_in_id_order() {
     }
     drop(conn);
     reads.close().await;
+    db.drop_database().await.expect("drop");
+}
+
+/// Completions keep `grasp_blocks` (migration 0010) exact: every stored grasp lies in exactly
+/// one block, of at most 256 contiguous ids, whose keys are the row's; a candidate is stored
+/// once however often it is ingested (repeated in one completion, re-ingested later, or sent by
+/// two completions at the same time); and filtered pages read through the blocks return the
+/// rows a filter applied to the whole table selects, in id order.
+#[tokio::test]
+async fn completions_keep_every_grasp_in_one_block_of_its_keys() {
+    use dexgrasp_store::read::{self, GraspFilter};
+    const RACES: usize = 4;
+    let db = TestDatabase::create(6).await.expect("test database");
+    let store = Arc::new(PgStore::new(db.pool().clone(), PgStoreConfig::default()));
+    let batch = fixtures::batch(2, 0, 3);
+    store.create_batch(batch.clone()).await.expect("create");
+    let grasps = |part: &str, style: &str, seed: u64, range: std::ops::Range<u64>| {
+        range.map(|i| fixtures::grasp(part, style, seed, i)).collect::<Vec<_>>()
+    };
+    let complete = |lease, grasps: Vec<dexgrasp_format::GraspRecord>, follow_ups| {
+        let store = store.clone();
+        async move {
+            let completion = Completion { grasps, follow_ups, ..Completion::default() };
+            match store.complete(lease, completion).await.expect("complete") {
+                CompleteOutcome::Completed { grasps_inserted, grasps_existing, .. } => {
+                    (grasps_inserted, grasps_existing)
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+    };
+    let jobs = fixtures::claim(store.as_ref(), "w", 2).await;
+    let (a, b) = (&jobs[0], &jobs[1]);
+    // Object A: 600 wraps of the handle (three blocks) with 10 body pinches and 3 handle wraps of
+    // another seed among them, and one wrap repeated.
+    let mut first = grasps("handle", "wrap", 1, 0..600);
+    for (k, extra) in grasps("body", "pinch", 1, 0..10).into_iter().enumerate() {
+        first.insert(k * 50, extra);
+    }
+    first.extend(grasps("handle", "wrap", 2, 0..3));
+    first.push(fixtures::grasp("handle", "wrap", 1, 5));
+    let follow_ups = (0..1 + 2 * RACES)
+        .map(|k| dexgrasp_store::NewJob::new("noop", format!("again/{k}"), serde_json::json!({})))
+        .collect();
+    assert_eq!(complete(a.lease, first, follow_ups).await, (613, 1));
+    assert_eq!(complete(b.lease, grasps("body", "wrap", 1, 0..50), Vec::new()).await, (50, 0));
+    // A's follow-ups: a shard overlapping the first, then pairs at once with the same
+    // candidates (a race the check may lose without its lock: repeated to catch it).
+    let again = fixtures::claim(store.as_ref(), "w", 1 + 2 * RACES as u32).await;
+    assert_eq!(again.len(), 1 + 2 * RACES);
+    let overlap = complete(again[0].lease, grasps("handle", "wrap", 1, 500..700), Vec::new());
+    assert_eq!(overlap.await, (100, 100));
+    // Open the connections first, so neither completion waits for one while the other runs.
+    let warm: Vec<_> = futures::future::join_all((0..4).map(|_| db.pool().acquire())).await;
+    drop(warm);
+    for (race, pair) in again[1..].chunks(2).enumerate() {
+        let racing = grasps("handle", "pinch", 3 + race as u64, 0..300);
+        let (x, y) = tokio::join!(
+            complete(pair[0].lease, racing.clone(), Vec::new()),
+            complete(pair[1].lease, racing, Vec::new())
+        );
+        assert_eq!((x.0 + y.0, x.1 + y.1), (300, 300), "race {race}: {x:?} {y:?}");
+    }
+
+    let count = |sql: &'static str| {
+        let pool = db.pool().clone();
+        async move { sqlx::query_scalar::<_, i64>(sql).fetch_one(&pool).await.expect(sql) }
+    };
+    let raced = 300 * RACES as i64;
+    assert_eq!(count("SELECT count(*) FROM grasps").await, 613 + 50 + 100 + raced);
+    assert_eq!(
+        count(
+            "SELECT count(*) FROM (SELECT 1 FROM grasps \
+             GROUP BY object_id, part, style, seed, init_index HAVING count(*) > 1) AS d"
+        )
+        .await,
+        0,
+        "a candidate stored twice"
+    );
+    blocks_cover_the_rows(&db).await;
+    assert_eq!(
+        count(
+            "SELECT count(*) FROM grasp_blocks b WHERE last_id - first_id + 1 > 256 \
+                OR last_id - first_id + 1 <> (SELECT count(*) FROM grasps g \
+                                              WHERE g.id BETWEEN b.first_id AND b.last_id)"
+        )
+        .await,
+        0,
+        "a block over 256 ids or with gaps"
+    );
+    // 600 + 100 wraps of seed 1 in blocks of 256 at most: one completion's 600 (3 blocks) and the
+    // next one's 100 (1); each race's 300 pinches take 2; the other runs a block each.
+    let blocks = 3 + 1 + 1 + 1 + 1 + 2 * RACES as i64;
+    assert_eq!(count("SELECT count(*) FROM grasp_blocks").await, blocks);
+
+    // Pages of 7 through the blocks against the filter applied to every row.
+    let rows = sqlx::query(
+        "SELECT id, object_id, batch_id, category, part, style, q1, contact_fingers, valid \
+         FROM grasps ORDER BY id",
+    )
+    .fetch_all(db.pool())
+    .await
+    .expect("rows");
+    let objects = [batch.objects[0].id, batch.objects[1].id];
+    let q1s: Vec<f64> = rows.iter().filter_map(|r| r.get::<Option<f64>, _>(6)).collect();
+    let median_q1 = {
+        let mut q = q1s.clone();
+        q.sort_by(f64::total_cmp);
+        q[q.len() / 2]
+    };
+    let filters = [
+        GraspFilter { object_id: Some(objects[0]), ..GraspFilter::default() },
+        GraspFilter { object_id: Some(objects[1]), ..GraspFilter::default() },
+        GraspFilter { batch_id: Some(batch.id), min_q1: Some(median_q1), ..GraspFilter::default() },
+        GraspFilter {
+            part: Some("handle".into()),
+            style: Some("wrap".into()),
+            ..GraspFilter::default()
+        },
+        GraspFilter {
+            category: Some("mug".into()),
+            style: Some("pinch".into()),
+            fingers: vec!["thumb".into()],
+            ..GraspFilter::default()
+        },
+        GraspFilter { part: Some("body".into()), ..GraspFilter::default() },
+    ];
+    let reads = dexgrasp_store::connect_reads(db.url(), 2).await.expect("read pool");
+    let all_filters = filters.iter().chain(&filters);
+    for (k, filter) in all_filters.enumerate() {
+        if k == filters.len() {
+            // The same pages once the blocks are rebuilt from the rows (migration 0010's
+            // backfill), which merges adjacent runs of one key into longer blocks.
+            let rebuilt: i64 = sqlx::query_scalar("SELECT rebuild_grasp_blocks()")
+                .fetch_one(db.pool())
+                .await
+                .expect("rebuild");
+            assert!(rebuilt > 0 && rebuilt <= blocks, "{rebuilt} blocks rebuilt of {blocks}");
+            blocks_cover_the_rows(&db).await;
+        }
+        let expected: Vec<i64> = rows
+            .iter()
+            .filter(|r| {
+                let q1: Option<f64> = r.get(6);
+                let fingers: Vec<String> = r.get(7);
+                filter.object_id.is_none_or(|o| r.get::<uuid::Uuid, _>(1) == o)
+                    && filter.batch_id.is_none_or(|b| r.get::<uuid::Uuid, _>(2) == b)
+                    && filter.category.as_ref().is_none_or(|c| &r.get::<String, _>(3) == c)
+                    && filter.part.as_ref().is_none_or(|p| &r.get::<String, _>(4) == p)
+                    && filter.style.as_ref().is_none_or(|s| &r.get::<String, _>(5) == s)
+                    && filter.min_q1.is_none_or(|m| q1.is_some_and(|q| q >= m))
+                    && filter.fingers.iter().all(|f| fingers.contains(f))
+            })
+            .map(|r| r.get(0))
+            .collect();
+        assert!(!expected.is_empty(), "{filter:?} selects some grasps");
+        let (mut after, mut seen) = (None, Vec::new());
+        loop {
+            let page = read::grasp_page(&reads, filter, after, 7).await.expect("page");
+            seen.extend(page.iter().map(|r| r.id));
+            if page.len() < 7 {
+                break;
+            }
+            after = page.last().map(|r| r.id);
+        }
+        assert_eq!(seen, expected, "{filter:?}");
+    }
+    let a_grasps = store.object_grasps(objects[0]).await.expect("object grasps");
+    assert_eq!(a_grasps.len(), 613 + 100 + 300 * RACES);
+    assert!(a_grasps.windows(2).all(|w| w[0].id < w[1].id), "in id order");
+    reads.close().await;
+    drop(store);
+    db.drop_database().await.expect("drop");
+}
+
+/// Every grasp lies in exactly one block of `grasp_blocks`, and that block's keys are the row's.
+async fn blocks_cover_the_rows(db: &TestDatabase) {
+    let count = |sql: &'static str| {
+        let pool = db.pool().clone();
+        async move { sqlx::query_scalar::<_, i64>(sql).fetch_one(&pool).await.expect(sql) }
+    };
+    assert_eq!(
+        count(
+            "SELECT count(*) FROM grasps g WHERE (SELECT count(*) FROM grasp_blocks b \
+             WHERE g.id BETWEEN b.first_id AND b.last_id) <> 1"
+        )
+        .await,
+        0,
+        "a grasp outside every block, or in two"
+    );
+    assert_eq!(
+        count(
+            "SELECT count(*) FROM grasps g JOIN grasp_blocks b \
+               ON g.id BETWEEN b.first_id AND b.last_id \
+             WHERE (g.object_id, g.batch_id, g.category, g.part, g.style, g.seed) \
+                   IS DISTINCT FROM (b.object_id, b.batch_id, b.category, b.part, b.style, b.seed) \
+                OR g.init_index NOT BETWEEN b.first_index AND b.last_index"
+        )
+        .await,
+        0,
+        "a grasp in a block of other keys"
+    );
+}
+
+/// Migration 0010 on a database that holds grasps: the schema of migrations 0001–0009 (in a
+/// schema of its own, from the same files), grasps inserted there as before (identity ids,
+/// objects interleaved), then 0010: every grasp lies in one block of its keys, the candidate key
+/// and the per-row filter indexes are gone, and new ids continue above the stored ones.
+#[tokio::test]
+async fn migration_0010_gives_stored_grasps_their_blocks() {
+    let db = TestDatabase::create(2).await.expect("test database");
+    let mut conn = db.pool().acquire().await.expect("connection");
+    sqlx::raw_sql("CREATE SCHEMA before_blocks; SET search_path = before_blocks")
+        .execute(&mut *conn)
+        .await
+        .expect("schema");
+    let migrations = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../migrations");
+    let mut files: Vec<_> = std::fs::read_dir(&migrations)
+        .expect("migrations")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "sql"))
+        .collect();
+    files.sort();
+    let (last, earlier) = files.split_last().expect("migrations");
+    assert!(last.ends_with("0010_grasp_blocks.sql"), "{last:?}: extend this test to the new one");
+    for file in earlier {
+        let sql = std::fs::read_to_string(file).expect("read");
+        sqlx::raw_sql(&sql).execute(&mut *conn).await.unwrap_or_else(|e| panic!("{file:?}: {e}"));
+    }
+    let objects: Vec<uuid::Uuid> = (0..3).map(|_| uuid::Uuid::new_v4()).collect();
+    sqlx::query(
+        "INSERT INTO grasps (object_id, batch_id, category, part, style, seed, init_index, record) \
+         SELECT ($1::uuid[])[g / 5 % 3 + 1], $2, 'mug', (ARRAY['body','handle'])[g / 15 % 2 + 1], \
+                'wrap', 1, g, '{}' \
+         FROM generate_series(0, 99) AS g",
+    )
+    .bind(&objects)
+    .bind(uuid::Uuid::new_v4())
+    .execute(&mut *conn)
+    .await
+    .expect("grasps as stored before 0010");
+    let sql = std::fs::read_to_string(last).expect("read");
+    sqlx::raw_sql(&sql).execute(&mut *conn).await.expect("migration 0010");
+
+    let scalar = |sql: &'static str| sqlx::query_scalar::<_, i64>(sql);
+    let uncovered = scalar(
+        "SELECT count(*) FROM grasps g WHERE (SELECT count(*) FROM grasp_blocks b \
+         WHERE g.id BETWEEN b.first_id AND b.last_id AND b.object_id = g.object_id \
+           AND b.part = g.part AND g.init_index BETWEEN b.first_index AND b.last_index) <> 1",
+    );
+    assert_eq!(uncovered.fetch_one(&mut *conn).await.expect("cover"), 0);
+    // Runs of 5 rows per object, so 20 blocks.
+    let blocks = scalar("SELECT count(*) FROM grasp_blocks").fetch_one(&mut *conn).await;
+    assert_eq!(blocks.expect("blocks"), 20);
+    let indexes = scalar(
+        "SELECT count(*) FROM pg_indexes WHERE schemaname = 'before_blocks' AND tablename = 'grasps'",
+    );
+    assert_eq!(indexes.fetch_one(&mut *conn).await.expect("indexes"), 1, "the primary key only");
+    let next = scalar("SELECT nextval('grasp_ids')").fetch_one(&mut *conn).await.expect("next");
+    let max = scalar("SELECT max(id) FROM grasps").fetch_one(&mut *conn).await.expect("max");
+    assert!(next > max, "new ids {next} continue above the stored {max}");
+    drop(conn);
     db.drop_database().await.expect("drop");
 }

@@ -28,7 +28,7 @@ impl PgStore {
     pub(super) async fn complete_impl(
         &self,
         lease: Lease,
-        completion: Completion,
+        mut completion: Completion,
     ) -> Result<CompleteOutcome, StoreError> {
         let has_results = !completion.artifacts.is_empty()
             || !completion.grasps.is_empty()
@@ -92,6 +92,7 @@ impl PgStore {
             record_prepared(&mut tx, object_id, prepared).await?;
         }
         let mut grasps_inserted = 0;
+        let grasps_sent = completion.grasps.len() as u64;
         if !completion.grasps.is_empty() {
             let object_id = require_object(object_id, lease, "grasps")?;
             grasps_inserted = insert_grasps(
@@ -99,7 +100,7 @@ impl PgStore {
                 object_id,
                 batch_id,
                 lease.job_id,
-                &completion.grasps,
+                std::mem::take(&mut completion.grasps),
                 self.config.records,
             )
             .await?;
@@ -119,7 +120,7 @@ impl PgStore {
         tx.commit().await?;
         let outcome = CompleteOutcome::Completed {
             grasps_inserted,
-            grasps_existing: completion.grasps.len() as u64 - grasps_inserted,
+            grasps_existing: grasps_sent - grasps_inserted,
             jobs_created,
             jobs_existing: completion.follow_ups.len() as u64 - jobs_created,
         };

@@ -1,41 +1,41 @@
 //! Bulk grasp ingestion, idempotent on `(object, part, style, seed, init_index)`.
 //!
-//! The fast path streams the rows with `COPY grasps … FROM STDIN (FORMAT binary)` inside a
-//! savepoint: no SQL parse of per-row values, no text parse of numbers or arrays, and no
-//! `UNNEST` of twelve parameter arrays. `COPY` cannot skip conflicting rows, so when a candidate
-//! is stored already (a re-ingested shard, overlapping shards) the unique key rejects the copy,
-//! the savepoint is rolled back and the rows go through the general path, one
-//! `INSERT … SELECT FROM UNNEST(arrays) … ON CONFLICT DO NOTHING`. Either way the grasps commit
-//! with the rest of the completion. The record is stored packed ([`crate::packed`], migration
-//! 0009: ~1 kB instead of ~3 kB of JSON for a validated record) or as the JSON text serde_json
-//! writes, as [`RecordStorage`] says; PostgreSQL never parses it. The same transaction adds the
-//! inserted rows to the per object, part and style running totals the dataset table reads
+//! The rows are streamed with `COPY grasps … FROM STDIN (FORMAT binary)`: no SQL parse of
+//! per-row values and no text parse of numbers or arrays. Each run of rows sharing category,
+//! part, style and seed takes contiguous ids and one row of `grasp_blocks` per [`BLOCK_ROWS`]
+//! rows (migration 0010): the filtered reads find grasps through their blocks, so a grasp row
+//! carries no index entry but its primary key, and the candidate key is checked against the
+//! blocks of the same object, part, style and seed before the copy (a re-ingested shard,
+//! overlapping shards) instead of by a unique index. The grasps commit with the rest of the
+//! completion. The record is stored packed ([`crate::packed`], migration 0009: ~1 kB instead
+//! of ~3 kB of JSON for a validated record) or as the JSON text serde_json writes, as
+//! [`RecordStorage`] says; PostgreSQL never parses it. The same transaction adds the inserted
+//! rows to the per object, part and style running totals the dataset table reads
 //! (`grasp_totals`, migration 0008).
 
+use std::collections::{BTreeMap, HashSet};
+
 use dexgrasp_format::GraspRecord;
+use sqlx::postgres::PgCopyIn;
 use sqlx::{PgConnection, Row as _};
 use uuid::Uuid;
 
 use super::RecordStorage;
 use crate::{JobId, StoreError};
 
-/// Separates contact finger names inside one array element of the general path; PostgreSQL
-/// arrays must be rectangular, so each row's fingers travel as one string split back with
-/// `string_to_array`.
-const FINGER_SEPARATOR: char = '\u{1f}';
-
-/// PostgreSQL's `unique_violation`.
-const UNIQUE_VIOLATION: &str = "23505";
-
 /// Type oid of `text`, for the element type of binary `text[]` values.
 const TEXT_OID: i32 = 25;
 
-/// The columns both paths write, in this order.
-const COLUMNS: &str = "object_id, batch_id, job_id, category, part, style, q1, pen_mm, spen_mm, \
+/// The columns a completion writes, in this order.
+const COLUMNS: &str =
+    "id, object_id, batch_id, job_id, category, part, style, q1, pen_mm, spen_mm, \
                        contact_fingers, caption, seed, init_index, valid, packed, record";
 
-/// One grasp's column values, as both paths bind them.
+/// One grasp's column values. The record itself is encoded while the rows stream
+/// ([`send_rows`]).
 struct Row<'a> {
+    /// Where the record is in its completion.
+    position: usize,
     category: &'a str,
     part: &'a str,
     style: &'a str,
@@ -47,35 +47,21 @@ struct Row<'a> {
     seed: i64,
     index: i64,
     valid: bool,
-    record: Stored,
 }
 
-/// The record as it is stored: one of the `packed` and `record` columns, the other NULL.
-enum Stored {
-    Packed(Vec<u8>),
-    Text(String),
+impl Row<'_> {
+    fn candidate(&self) -> Candidate<'_> {
+        (self.part, self.style, self.seed, self.index)
+    }
 }
 
-impl Stored {
-    fn packed(&self) -> Option<&[u8]> {
-        match self {
-            Self::Packed(bytes) => Some(bytes),
-            Self::Text(_) => None,
-        }
-    }
-
-    fn text(&self) -> Option<&str> {
-        match self {
-            Self::Packed(_) => None,
-            Self::Text(text) => Some(text),
-        }
-    }
-
-    fn len(&self) -> usize {
-        match self {
-            Self::Packed(bytes) => bytes.len(),
-            Self::Text(text) => text.len(),
-        }
+/// The record as `storage` stores it: bytes for the `packed` column, or for the `record` column
+/// (JSON text); the other is NULL.
+fn encode(record: &GraspRecord, storage: RecordStorage) -> Result<Vec<u8>, StoreError> {
+    match storage {
+        RecordStorage::Packed => crate::packed::pack(record),
+        RecordStorage::Text => serde_json::to_vec(record)
+            .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}"))),
     }
 }
 
@@ -83,8 +69,16 @@ impl Stored {
 fn rows_of<'a>(
     grasps: &'a [GraspRecord],
     default_category: &'a str,
-    storage: RecordStorage,
 ) -> Result<Vec<Row<'a>>, StoreError> {
+    grasps.iter().enumerate().map(|(at, g)| row_of(at, g, default_category)).collect()
+}
+
+/// The column values of `grasp`, the `position`-th record of its completion.
+fn row_of<'a>(
+    position: usize,
+    grasp: &'a GraspRecord,
+    default_category: &'a str,
+) -> Result<Row<'a>, StoreError> {
     let to_i64 = |v: u64, what: &str| {
         i64::try_from(v).map_err(|_| {
             StoreError::InvalidInput(format!(
@@ -92,42 +86,52 @@ fn rows_of<'a>(
             ))
         })
     };
-    grasps
-        .iter()
-        .map(|g| {
-            let v = g.validation.as_ref();
-            Ok(Row {
-                category: if g.object.is_empty() { default_category } else { &g.object },
-                part: g.part.as_str(),
-                style: g.style.as_str(),
-                q1: v.map(|v| v.q1),
-                pen_mm: v.map(|v| v.pen_mm),
-                spen_mm: v.map(|v| v.spen_mm),
-                fingers: v.map(|v| v.contact_fingers.as_slice()).unwrap_or_default(),
-                caption: v.map(|v| v.caption.as_str()).unwrap_or(""),
-                seed: to_i64(g.seed, "seed")?,
-                index: to_i64(g.index, "index")?,
-                valid: v.is_some_and(|v| v.valid),
-                record: match storage {
-                    RecordStorage::Packed => Stored::Packed(crate::packed::pack(g)?),
-                    RecordStorage::Text => Stored::Text(
-                        serde_json::to_string(g)
-                            .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}")))?,
-                    ),
-                },
-            })
-        })
-        .collect()
+    let g = grasp;
+    let v = g.validation.as_ref();
+    Ok(Row {
+        position,
+        category: if g.object.is_empty() { default_category } else { &g.object },
+        part: g.part.as_str(),
+        style: g.style.as_str(),
+        q1: v.map(|v| v.q1),
+        pen_mm: v.map(|v| v.pen_mm),
+        spen_mm: v.map(|v| v.spen_mm),
+        fingers: v.map(|v| v.contact_fingers.as_slice()).unwrap_or_default(),
+        caption: v.map(|v| v.caption.as_str()).unwrap_or(""),
+        seed: to_i64(g.seed, "seed")?,
+        index: to_i64(g.index, "index")?,
+        valid: v.is_some_and(|v| v.valid),
+    })
 }
 
-/// Inserts `grasps` for `object_id`; returns how many rows were new. Nothing is inserted when the
+/// Rows per block at most: the increment of migration 0010's `grasp_ids` sequence, which hands
+/// out one id base per block. Bounds what a filtered page reads past its end (the rest of the
+/// last block it touches).
+const BLOCK_ROWS: usize = 256;
+
+/// The candidate key of a grasp: part, style, seed, initial-pose index.
+type Candidate<'a> = (&'a str, &'a str, i64, i64);
+
+/// One run of new rows with one object, category, part, style and seed, and contiguous ids
+/// from `first_id` (a row of `grasp_blocks`).
+struct Block<'r> {
+    first_id: i64,
+    rows: Vec<&'r Row<'r>>,
+}
+
+/// Inserts `grasps` for `object_id`; returns how many rows were new. A candidate that is stored
+/// already (or repeats an earlier one of `grasps`) is skipped. Nothing is inserted when the
 /// object does not exist. A record without an object category takes the object's.
+///
+/// The rows go in runs of one category, part, style and seed, each run in blocks of up to
+/// [`BLOCK_ROWS`] contiguous ids, recorded in `grasp_blocks` (migration 0010): the grasp rows
+/// carry no index entries but their primary key.
 pub(super) async fn insert_grasps(
     conn: &mut PgConnection,
     object_id: Uuid,
     batch_id: Uuid,
     job_id: JobId,
-    grasps: &[GraspRecord],
+    grasps: Vec<GraspRecord>,
     storage: RecordStorage,
 ) -> Result<u64, StoreError> {
     if grasps.is_empty() {
@@ -139,31 +143,175 @@ pub(super) async fn insert_grasps(
         .await?;
     let Some(category) = category else {
         // Still refuse records that do not fit the columns.
-        rows_of(grasps, "", storage)?;
+        rows_of(&grasps, "")?;
+        for grasp in &grasps {
+            encode(grasp, storage)?;
+        }
         return Ok(0);
     };
-    let rows = rows_of(grasps, &category, storage)?;
+    let rows = rows_of(&grasps, &category)?;
 
-    sqlx::query("SAVEPOINT grasp_copy").execute(&mut *conn).await?;
-    let data = copy_data(object_id, batch_id, job_id, &rows)?;
+    let stored = stored_candidates(conn, object_id, &rows).await?;
+    let mut seen = HashSet::with_capacity(rows.len());
+    let fresh =
+        rows.iter().filter(|r| !stored.contains(&r.candidate()) && seen.insert(r.candidate()));
+    let blocks = blocks_of(conn, fresh).await?;
+    if blocks.is_empty() {
+        return Ok(0);
+    }
+    // The blocks go in first (nothing references the rows' ids), so that once the rows are
+    // sent nothing needs the records.
+    insert_blocks(conn, object_id, batch_id, &blocks).await?;
     let mut totals = Totals::default();
-    let inserted = match copy_in(conn, &data).await {
-        Ok(n) => {
-            sqlx::query("RELEASE SAVEPOINT grasp_copy").execute(&mut *conn).await?;
-            for row in &rows {
-                totals.add(row.part, row.style, row.q1, row.pen_mm, row.spen_mm);
-            }
-            n
-        }
-        Err(sqlx::Error::Database(e)) if e.code().as_deref() == Some(UNIQUE_VIOLATION) => {
-            sqlx::query("ROLLBACK TO SAVEPOINT grasp_copy").execute(&mut *conn).await?;
-            sqlx::query("RELEASE SAVEPOINT grasp_copy").execute(&mut *conn).await?;
-            insert_skipping_existing(conn, object_id, batch_id, job_id, &rows, &mut totals).await?
-        }
-        Err(e) => return Err(e.into()),
-    };
+    for row in blocks.iter().flat_map(|b| &b.rows) {
+        totals.add(row.part, row.style, row.q1, row.pen_mm, row.spen_mm);
+    }
+    // Each block's first id and the positions of its records.
+    let layout: Vec<(i64, Vec<usize>)> =
+        blocks.iter().map(|b| (b.first_id, b.rows.iter().map(|r| r.position).collect())).collect();
+    drop((blocks, stored));
+    let copy = send_rows(conn, object_id, batch_id, job_id, &layout, grasps, &category, storage);
+    let inserted = copy.await?.finish().await?;
     add_totals(conn, object_id, batch_id, &totals).await?;
     Ok(inserted)
+}
+
+/// The candidates of `rows` that are stored for `object_id` already. First takes a
+/// transaction-scoped advisory lock per (object, part, style, seed) of `rows`, in a fixed order,
+/// so two completions holding the same candidates run this check one after the other and the
+/// second sees what the first stored (no unique index on the rows does it for them).
+async fn stored_candidates<'a>(
+    conn: &mut PgConnection,
+    object_id: Uuid,
+    rows: &'a [Row<'_>],
+) -> Result<HashSet<Candidate<'a>>, StoreError> {
+    // Per part, style and seed: the range of initial-pose indices asked for.
+    let mut ranges: BTreeMap<(&str, &str, i64), (i64, i64)> = BTreeMap::new();
+    for r in rows {
+        let range = ranges.entry((r.part, r.style, r.seed)).or_insert((r.index, r.index));
+        *range = (range.0.min(r.index), range.1.max(r.index));
+    }
+    let locks: Vec<String> = ranges
+        .keys()
+        .map(|(part, style, seed)| format!("{object_id}\u{1f}{part}\u{1f}{style}\u{1f}{seed}"))
+        .collect();
+    // `unnest` yields in array order, so the locks are taken in the (sorted) order of `locks`.
+    sqlx::query(
+        "SELECT pg_advisory_xact_lock(hashtextextended(k, 0)) FROM unnest($1::text[]) AS k",
+    )
+    .bind(&locks)
+    .execute(&mut *conn)
+    .await?;
+    let (mut parts, mut styles, mut seeds, mut first, mut last) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (&(part, style, seed), &(lo, hi)) in &ranges {
+        parts.push(part);
+        styles.push(style);
+        seeds.push(seed);
+        first.push(lo);
+        last.push(hi);
+    }
+    let existing = sqlx::query(
+        "SELECT k.part, k.style, k.seed, g.init_index
+         FROM unnest($2::text[], $3::text[], $4::int8[], $5::int8[], $6::int8[])
+              AS k(part, style, seed, lo, hi)
+         JOIN grasp_blocks b ON b.object_id = $1 AND b.part = k.part AND b.style = k.style
+                            AND b.seed = k.seed AND b.first_index <= k.hi AND b.last_index >= k.lo
+         JOIN grasps g ON g.id BETWEEN b.first_id AND b.last_id
+                      AND g.init_index BETWEEN k.lo AND k.hi",
+    )
+    .bind(object_id)
+    .bind(&parts)
+    .bind(&styles)
+    .bind(&seeds)
+    .bind(&first)
+    .bind(&last)
+    .fetch_all(&mut *conn)
+    .await?;
+    let mut stored = HashSet::with_capacity(existing.len());
+    for row in &existing {
+        let (part, style): (&str, &str) = (row.try_get(0)?, row.try_get(1)?);
+        // The same strings as the rows' own, so the set borrows from `rows`.
+        if let Some(key) = ranges.keys().find(|k| k.0 == part && k.1 == style) {
+            stored.insert((key.0, key.1, row.try_get(2)?, row.try_get(3)?));
+        }
+    }
+    Ok(stored)
+}
+
+/// `rows` in blocks: runs of one category, part, style and seed in the order first seen (each
+/// run's rows in input order), cut every [`BLOCK_ROWS`] rows, each block numbered from its own
+/// base taken from `grasp_ids` (ascending in block order).
+async fn blocks_of<'r>(
+    conn: &mut PgConnection,
+    rows: impl Iterator<Item = &'r Row<'r>>,
+) -> Result<Vec<Block<'r>>, StoreError> {
+    let mut runs: Vec<Vec<&Row<'_>>> = Vec::new();
+    for row in rows {
+        let same = |r: &Row<'_>| {
+            (r.category, r.part, r.style, r.seed) == (row.category, row.part, row.style, row.seed)
+        };
+        match runs.iter_mut().find(|run| same(run[0])) {
+            Some(run) => run.push(row),
+            None => runs.push(vec![row]),
+        }
+    }
+    let chunks: Vec<Vec<&Row<'_>>> =
+        runs.iter().flat_map(|run| run.chunks(BLOCK_ROWS).map(<[_]>::to_vec)).collect();
+    if chunks.is_empty() {
+        return Ok(Vec::new());
+    }
+    let bases: Vec<i64> =
+        sqlx::query_scalar("SELECT nextval('grasp_ids') FROM generate_series(1, $1) ORDER BY 1")
+            .bind(chunks.len() as i64)
+            .fetch_all(&mut *conn)
+            .await?;
+    if bases.len() != chunks.len() {
+        return Err(StoreError::Corrupt(format!(
+            "asked for {} grasp id bases, got {}",
+            chunks.len(),
+            bases.len()
+        )));
+    }
+    Ok(bases.into_iter().zip(chunks).map(|(first_id, rows)| Block { first_id, rows }).collect())
+}
+
+/// Records `blocks` in `grasp_blocks`.
+async fn insert_blocks(
+    conn: &mut PgConnection,
+    object_id: Uuid,
+    batch_id: Uuid,
+    blocks: &[Block<'_>],
+) -> Result<(), StoreError> {
+    let text = |f: for<'x> fn(&'x Row<'x>) -> &'x str| {
+        blocks.iter().map(|b| f(b.rows[0])).collect::<Vec<_>>()
+    };
+    let index = |pick: fn(i64, i64) -> i64| {
+        blocks
+            .iter()
+            .map(|b| b.rows.iter().map(|r| r.index).reduce(pick).unwrap_or_default())
+            .collect::<Vec<_>>()
+    };
+    sqlx::query(
+        "INSERT INTO grasp_blocks (first_id, last_id, object_id, batch_id, category, part, style,
+                                   seed, first_index, last_index)
+         SELECT t.f, t.l, $1, $2, t.c, t.p, t.s, t.sd, t.fi, t.li
+         FROM UNNEST($3::int8[], $4::int8[], $5::text[], $6::text[], $7::text[], $8::int8[],
+                     $9::int8[], $10::int8[]) AS t(f, l, c, p, s, sd, fi, li)",
+    )
+    .bind(object_id)
+    .bind(batch_id)
+    .bind(blocks.iter().map(|b| b.first_id).collect::<Vec<_>>())
+    .bind(blocks.iter().map(|b| b.first_id + b.rows.len() as i64 - 1).collect::<Vec<_>>())
+    .bind(text(|r| r.category))
+    .bind(text(|r| r.part))
+    .bind(text(|r| r.style))
+    .bind(blocks.iter().map(|b| b.rows[0].seed).collect::<Vec<_>>())
+    .bind(index(i64::min))
+    .bind(index(i64::max))
+    .execute(&mut *conn)
+    .await?;
+    Ok(())
 }
 
 /// Count and metric sums of one part and style's inserted grasps.
@@ -259,58 +407,107 @@ async fn add_totals(
     Ok(())
 }
 
-async fn copy_in(conn: &mut PgConnection, data: &[u8]) -> Result<u64, sqlx::Error> {
-    let mut copy =
-        conn.copy_in_raw(&format!("COPY grasps ({COLUMNS}) FROM STDIN (FORMAT binary)")).await?;
-    copy.send(data).await?;
-    copy.finish().await
-}
+/// Bytes of `COPY` data sent at a time: the rows are encoded chunk by chunk while PostgreSQL
+/// stores the chunks already sent, so packing the records (~3 us each) overlaps the insert.
+const COPY_CHUNK: usize = 256 * 1024;
 
-/// The rows in PostgreSQL's binary `COPY` format (header, one tuple per row, trailer).
-fn copy_data(
+/// Streams the records of `layout` (per block: its first id and the positions in `grasps` of
+/// its records) with `COPY … FROM STDIN` in PostgreSQL's binary format (header, one tuple per
+/// row, trailer), each record encoded as `storage` says on the way; returns the copy, all sent,
+/// for the caller to finish. A record that cannot be encoded aborts the copy with its error.
+///
+/// Each record is freed as soon as it is written, while its memory is still in the cache from
+/// encoding it: thousands of validated records (three 22-joint maps each) freed later, cold,
+/// took half as long as their whole insert.
+#[allow(clippy::too_many_arguments)]
+async fn send_rows<'c>(
+    conn: &'c mut PgConnection,
     object_id: Uuid,
     batch_id: Uuid,
     job_id: JobId,
-    rows: &[Row<'_>],
-) -> Result<Vec<u8>, StoreError> {
-    let estimate: usize = rows.iter().map(|r| r.record.len() + r.caption.len() + 256).sum();
-    let mut out = CopyWriter(Vec::with_capacity(estimate + 32));
+    layout: &[(i64, Vec<usize>)],
+    grasps: Vec<GraspRecord>,
+    default_category: &str,
+    storage: RecordStorage,
+) -> Result<PgCopyIn<&'c mut PgConnection>, StoreError> {
+    let mut grasps: Vec<Option<GraspRecord>> = grasps.into_iter().map(Some).collect();
+    let mut copy =
+        conn.copy_in_raw(&format!("COPY grasps ({COLUMNS}) FROM STDIN (FORMAT binary)")).await?;
+    let mut out = CopyWriter(Vec::with_capacity(COPY_CHUNK + 16 * 1024));
     out.0.extend_from_slice(b"PGCOPY\n\xff\r\n\0");
     out.i32(0); // flags: no oids
     out.i32(0); // header extension length
-    for row in rows {
-        out.i16(16);
-        out.field(object_id.as_bytes())?;
-        out.field(batch_id.as_bytes())?;
-        out.field(&job_id.to_be_bytes())?;
-        out.field(row.category.as_bytes())?;
-        out.field(row.part.as_bytes())?;
-        out.field(row.style.as_bytes())?;
-        for value in [row.q1, row.pen_mm, row.spen_mm] {
-            match value {
-                Some(v) => out.field(&v.to_bits().to_be_bytes())?,
-                None => out.i32(-1),
-            }
+    let ids = layout.iter().flat_map(|(first, positions)| (*first..).zip(positions));
+    for (id, &position) in ids {
+        let written = match grasps.get_mut(position).and_then(Option::take) {
+            Some(record) => row_of(position, &record, default_category).and_then(|row| {
+                let encoded = encode(&record, storage)?;
+                out.row(id, object_id, batch_id, job_id, &row, &encoded, storage)
+            }),
+            None => Err(StoreError::Corrupt(format!("grasp {position} laid out twice"))),
+        };
+        if let Err(e) = written {
+            copy.abort(e.to_string()).await?;
+            return Err(e);
         }
-        out.text_array(row.fingers)?;
-        out.field(row.caption.as_bytes())?;
-        out.field(&row.seed.to_be_bytes())?;
-        out.field(&row.index.to_be_bytes())?;
-        out.field(&[u8::from(row.valid)])?;
-        for value in [row.record.packed(), row.record.text().map(str::as_bytes)] {
-            match value {
-                Some(bytes) => out.field(bytes)?,
-                None => out.i32(-1),
-            }
+        if out.0.len() >= COPY_CHUNK {
+            copy.send(out.0.as_slice()).await?;
+            out.0.clear();
         }
     }
     out.i16(-1);
-    Ok(out.0)
+    copy.send(out.0.as_slice()).await?;
+    Ok(copy)
 }
 
 struct CopyWriter(Vec<u8>);
 
 impl CopyWriter {
+    /// One tuple: the row's columns in [`COLUMNS`] order, `record` (encoded as `storage` says)
+    /// in its column and NULL in the other.
+    #[allow(clippy::too_many_arguments)]
+    fn row(
+        &mut self,
+        id: i64,
+        object_id: Uuid,
+        batch_id: Uuid,
+        job_id: JobId,
+        row: &Row<'_>,
+        record: &[u8],
+        storage: RecordStorage,
+    ) -> Result<(), StoreError> {
+        self.i16(17);
+        self.field(&id.to_be_bytes())?;
+        self.field(object_id.as_bytes())?;
+        self.field(batch_id.as_bytes())?;
+        self.field(&job_id.to_be_bytes())?;
+        self.field(row.category.as_bytes())?;
+        self.field(row.part.as_bytes())?;
+        self.field(row.style.as_bytes())?;
+        for value in [row.q1, row.pen_mm, row.spen_mm] {
+            match value {
+                Some(v) => self.field(&v.to_bits().to_be_bytes())?,
+                None => self.i32(-1),
+            }
+        }
+        self.text_array(row.fingers)?;
+        self.field(row.caption.as_bytes())?;
+        self.field(&row.seed.to_be_bytes())?;
+        self.field(&row.index.to_be_bytes())?;
+        self.field(&[u8::from(row.valid)])?;
+        match storage {
+            RecordStorage::Packed => {
+                self.field(record)?;
+                self.i32(-1);
+            }
+            RecordStorage::Text => {
+                self.i32(-1);
+                self.field(record)?;
+            }
+        }
+        Ok(())
+    }
+
     fn i16(&mut self, v: i16) {
         self.0.extend_from_slice(&v.to_be_bytes());
     }
@@ -348,68 +545,4 @@ impl CopyWriter {
         }
         Ok(())
     }
-}
-
-/// The general path: rows whose candidate is stored already are skipped.
-async fn insert_skipping_existing(
-    conn: &mut PgConnection,
-    object_id: Uuid,
-    batch_id: Uuid,
-    job_id: JobId,
-    rows: &[Row<'_>],
-    totals: &mut Totals,
-) -> Result<u64, StoreError> {
-    let separator = FINGER_SEPARATOR.to_string();
-    let category: Vec<&str> = rows.iter().map(|r| r.category).collect();
-    let part: Vec<&str> = rows.iter().map(|r| r.part).collect();
-    let style: Vec<&str> = rows.iter().map(|r| r.style).collect();
-    let q1: Vec<Option<f64>> = rows.iter().map(|r| r.q1).collect();
-    let pen: Vec<Option<f64>> = rows.iter().map(|r| r.pen_mm).collect();
-    let spen: Vec<Option<f64>> = rows.iter().map(|r| r.spen_mm).collect();
-    let fingers: Vec<String> = rows.iter().map(|r| r.fingers.join(&separator)).collect();
-    let caption: Vec<&str> = rows.iter().map(|r| r.caption).collect();
-    let seed: Vec<i64> = rows.iter().map(|r| r.seed).collect();
-    let index: Vec<i64> = rows.iter().map(|r| r.index).collect();
-    let valid: Vec<bool> = rows.iter().map(|r| r.valid).collect();
-    let packed: Vec<Option<&[u8]>> = rows.iter().map(|r| r.record.packed()).collect();
-    let record: Vec<Option<&str>> = rows.iter().map(|r| r.record.text()).collect();
-    let done = sqlx::query(&format!(
-        "INSERT INTO grasps ({COLUMNS})
-         SELECT $1, $2, $3, t.c, t.p, t.s, t.q, t.pe, t.sp,
-                string_to_array(t.f, E'\\x1f'), t.cap, t.sd, t.ix, t.v, t.b, t.r
-         FROM UNNEST($4::text[], $5::text[], $6::text[], $7::float8[], $8::float8[], $9::float8[],
-                     $10::text[], $11::text[], $12::bigint[], $13::bigint[], $14::bool[], $15::bytea[],
-                     $16::text[])
-              AS t(c, p, s, q, pe, sp, f, cap, sd, ix, v, b, r)
-         ON CONFLICT ON CONSTRAINT grasps_candidate_key DO NOTHING
-         RETURNING part, style, q1, pen_mm, spen_mm"
-    ))
-    .bind(object_id)
-    .bind(batch_id)
-    .bind(job_id)
-    .bind(&category)
-    .bind(&part)
-    .bind(&style)
-    .bind(&q1)
-    .bind(&pen)
-    .bind(&spen)
-    .bind(&fingers)
-    .bind(&caption)
-    .bind(&seed)
-    .bind(&index)
-    .bind(&valid)
-    .bind(&packed)
-    .bind(&record)
-    .fetch_all(&mut *conn)
-    .await?;
-    for row in &done {
-        totals.add(
-            row.try_get(0)?,
-            row.try_get(1)?,
-            row.try_get(2)?,
-            row.try_get(3)?,
-            row.try_get(4)?,
-        );
-    }
-    Ok(done.len() as u64)
 }

@@ -91,7 +91,12 @@ impl PgStore {
         object_id: Uuid,
     ) -> Result<Vec<StoredGrasp>, StoreError> {
         let rows =
-            sqlx::query("SELECT id, packed, record FROM grasps WHERE object_id = $1 ORDER BY id")
+            // Through the object's blocks (migration 0010): the rows have no object index.
+            sqlx::query(
+                "SELECT g.id, g.packed, g.record FROM grasp_blocks b
+                 JOIN grasps g ON g.id BETWEEN b.first_id AND b.last_id
+                 WHERE b.object_id = $1 ORDER BY g.id",
+            )
                 .bind(object_id)
                 .fetch_all(&self.pool)
                 .await?;

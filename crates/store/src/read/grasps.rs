@@ -7,7 +7,9 @@
 //! into the response text.
 
 use futures::TryStreamExt;
-use sqlx::{PgPool, Postgres, QueryBuilder, Row};
+use sqlx::postgres::PgArguments;
+use sqlx::query::Query;
+use sqlx::{PgPool, Postgres, Row};
 use uuid::Uuid;
 
 use super::capped;
@@ -96,36 +98,6 @@ pub struct JsonPage {
     pub last_id: Option<i64>,
 }
 
-fn push_filter(query: &mut QueryBuilder<'_, Postgres>, filter: &GraspFilter) {
-    if let Some(object) = filter.object_id {
-        query.push(" AND object_id = ").push_bind(object);
-    }
-    if let Some(batch) = filter.batch_id {
-        query.push(" AND batch_id = ").push_bind(batch);
-    }
-    if let Some(category) = &filter.category {
-        query.push(" AND category = ").push_bind(category.clone());
-    }
-    if let Some(part) = &filter.part {
-        query.push(" AND part = ").push_bind(part.clone());
-    }
-    if let Some(style) = &filter.style {
-        query.push(" AND style = ").push_bind(style.clone());
-    }
-    if !filter.fingers.is_empty() {
-        query.push(" AND contact_fingers @> ").push_bind(filter.fingers.clone());
-    }
-    if let Some(q1) = filter.min_q1 {
-        query.push(" AND q1 >= ").push_bind(q1);
-    }
-    if let Some(pen) = filter.max_pen_mm {
-        query.push(" AND pen_mm <= ").push_bind(pen);
-    }
-    if let Some(valid) = filter.valid {
-        query.push(" AND valid = ").push_bind(valid);
-    }
-}
-
 /// The columns every grasp read selects, in this order: [`record_json`] reads the last two.
 const SELECTED: &str = "SELECT id, object_id, batch_id, record, packed FROM grasps";
 
@@ -168,26 +140,112 @@ pub async fn grasp_page(
     after: Option<i64>,
     limit: u32,
 ) -> Result<Vec<GraspRow>, StoreError> {
-    let rows = page_query(filter, after, capped(limit)).build().fetch_all(pool).await?;
+    let page = PageQuery::new(filter, after, capped(limit));
+    let rows = page.query().fetch_all(pool).await?;
     rows.iter().map(row_of).collect()
 }
 
-/// The SQL text of a page's query (placeholders `$1`, `$2`, … bound in filter order: object,
-/// batch, category, part, style, fingers, min Q1, max penetration, valid, then `after` and the
-/// limit), for inspecting its plan.
+/// The SQL text of a page's query (placeholders `$1`, `$2`, … for the filter's values in this
+/// order: object, batch, category, part, style, fingers, min Q1, max penetration, valid, then
+/// `after` and the limit), for inspecting its plan.
 pub fn grasp_page_sql(filter: &GraspFilter, after: Option<i64>) -> String {
-    page_query(filter, after, 1).into_sql()
+    PageQuery::new(filter, after, 1).sql
 }
 
-/// The page's [`SELECTED`] columns.
-fn page_query(filter: &GraspFilter, after: Option<i64>, limit: i64) -> QueryBuilder<'_, Postgres> {
-    let mut query = QueryBuilder::<Postgres>::new(format!("{SELECTED} WHERE true"));
-    push_filter(&mut query, filter);
-    if let Some(after) = after {
-        query.push(" AND id > ").push_bind(after);
+/// A page's query: its SQL text and the values it binds.
+///
+/// A filter on the object, batch, category, part or style (the keys a grasp shares with the rest
+/// of its block, migration 0010) walks the matching blocks of `grasp_blocks` in id order and
+/// reads each block's rows by primary key, testing the other filters on the rows; the blocks'
+/// id ranges are disjoint, so ordering by (block, id) is id order, and the sort only orders the
+/// rows of one block at a time (an incremental sort on the blocks' order). Each block gives at
+/// most `limit` rows, so a page reads at most the rest of its last block past its end. Without
+/// such a filter the page walks the primary key.
+struct PageQuery<'f> {
+    sql: String,
+    filter: &'f GraspFilter,
+    after: Option<i64>,
+    limit: i64,
+}
+
+impl<'f> PageQuery<'f> {
+    fn new(filter: &'f GraspFilter, after: Option<i64>, limit: i64) -> Self {
+        let mut placeholders = 0;
+        let mut next = || {
+            placeholders += 1;
+            format!("${placeholders}")
+        };
+        let f = filter;
+        let mut block = String::new();
+        for (column, present) in [
+            ("object_id", f.object_id.is_some()),
+            ("batch_id", f.batch_id.is_some()),
+            ("category", f.category.is_some()),
+            ("part", f.part.is_some()),
+            ("style", f.style.is_some()),
+        ] {
+            if present {
+                block.push_str(&format!(" AND b.{column} = {}", next()));
+            }
+        }
+        let mut row = String::new();
+        for (condition, present) in [
+            ("contact_fingers @>", !f.fingers.is_empty()),
+            ("q1 >=", f.min_q1.is_some()),
+            ("pen_mm <=", f.max_pen_mm.is_some()),
+            ("valid =", f.valid.is_some()),
+        ] {
+            if present {
+                row.push_str(&format!(" AND {condition} {}", next()));
+            }
+        }
+        let by_blocks = !block.is_empty();
+        if after.is_some() {
+            let after = next();
+            row.push_str(&format!(" AND id > {after}"));
+            block.push_str(&format!(" AND b.last_id > {after}"));
+        }
+        let limit_at = next();
+        let sql = if by_blocks {
+            format!(
+                "SELECT g.id, g.object_id, g.batch_id, g.record, g.packed FROM grasp_blocks b \
+                 CROSS JOIN LATERAL ({SELECTED} WHERE id BETWEEN b.first_id AND b.last_id{row} \
+                 ORDER BY id LIMIT {limit_at}) AS g \
+                 WHERE true{block} ORDER BY b.last_id, g.id LIMIT {limit_at}"
+            )
+        } else {
+            format!("{SELECTED} WHERE true{row} ORDER BY id LIMIT {limit_at}")
+        };
+        Self { sql, filter, after, limit }
     }
-    query.push(" ORDER BY id LIMIT ").push_bind(limit);
-    query
+
+    /// The query with its values bound in placeholder order.
+    fn query(&self) -> Query<'_, Postgres, PgArguments> {
+        let f = self.filter;
+        let mut query = sqlx::query(&self.sql);
+        if let Some(object) = f.object_id {
+            query = query.bind(object);
+        }
+        if let Some(batch) = f.batch_id {
+            query = query.bind(batch);
+        }
+        for text in [&f.category, &f.part, &f.style].into_iter().flatten() {
+            query = query.bind(text.as_str());
+        }
+        if !f.fingers.is_empty() {
+            query = query.bind(f.fingers.as_slice());
+        }
+        for value in [f.min_q1, f.max_pen_mm].into_iter().flatten() {
+            query = query.bind(value);
+        }
+        if let Some(valid) = f.valid {
+            query = query.bind(valid);
+        }
+        if let Some(after) = self.after {
+            query = query.bind(after);
+        }
+        query.bind(self.limit)
+    }
 }
 
 /// [`grasp_page`] written straight into `out` as API JSON objects ([`GraspRow::api_json`]) in
@@ -204,8 +262,8 @@ pub async fn grasp_page_json(
     out: &mut String,
 ) -> Result<JsonPage, StoreError> {
     let limit = if cap { capped(limit) } else { i64::from(limit.max(1)) };
-    let mut query = page_query(filter, after, limit);
-    let mut rows = query.build().fetch(pool);
+    let page = PageQuery::new(filter, after, limit);
+    let mut rows = page.query().fetch(pool);
     let mut page = JsonPage { count: 0, last_id: None };
     let mut scratch = Vec::new();
     while let Some(row) = rows.try_next().await? {
