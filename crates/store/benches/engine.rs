@@ -3,7 +3,9 @@
 //! - `noop_jobs`: no-op jobs through claim → complete, several claimers at once (jobs/s);
 //! - `grasp_ingest`: grasp rows ingested by completions, one at a time (rows/s);
 //! - `grasp_ingest_2_concurrent`: the same with two completions in flight (rows/s);
-//! - `grasp_ingest_text`: `grasp_ingest` with records stored as JSON text (`RecordStorage::Text`).
+//! - `grasp_ingest_text`: `grasp_ingest` with records stored as JSON text (`RecordStorage::Text`);
+//! - `grasp_ingest_sync`, `grasp_ingest_sync_2_concurrent`: the first two with completions
+//!   committing synchronously (`GraspCommit::Synchronous`; the default is asynchronous).
 //!
 //! Short run: `cargo bench -p dexgrasp-store --bench engine -- --warm-up-time 1 --measurement-time 5`
 
@@ -15,7 +17,8 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dexgrasp_store::test_suite::fixtures;
 use dexgrasp_store::testing::bench_store;
 use dexgrasp_store::{
-    ClaimRequest, Completion, NewBatch, NewJob, PgStore, PgStoreConfig, RecordStorage, Store,
+    ClaimRequest, Completion, GraspCommit, NewBatch, NewJob, PgStore, PgStoreConfig, RecordStorage,
+    Store,
 };
 
 /// Jobs per measured iteration of `noop_jobs`.
@@ -132,10 +135,16 @@ fn benches(c: &mut Criterion) {
         store.pool().clone(),
         PgStoreConfig { records: RecordStorage::Text, ..*store.config() },
     ));
+    let sync = Arc::new(PgStore::new(
+        store.pool().clone(),
+        PgStoreConfig { grasp_commit: GraspCommit::Synchronous, ..*store.config() },
+    ));
     for (name, concurrent, store) in [
         ("grasp_ingest", 1, &store),
         ("grasp_ingest_2_concurrent", 2, &store),
         ("grasp_ingest_text", 1, &text),
+        ("grasp_ingest_sync", 1, &sync),
+        ("grasp_ingest_sync_2_concurrent", 2, &sync),
     ] {
         group.throughput(Throughput::Elements(concurrent as u64 * GRASPS));
         group.bench_function(name, |b| {
@@ -151,7 +160,7 @@ fn benches(c: &mut Criterion) {
         });
     }
     group.finish();
-    drop((store, text));
+    drop((store, text, sync));
     runtime.block_on(db.drop_database()).expect("drop");
 }
 

@@ -25,7 +25,7 @@ pub mod testing;
 
 pub use error::StoreError;
 pub use model::*;
-pub use pg::{PgStore, PgStoreConfig, RecordStorage};
+pub use pg::{GraspCommit, PgStore, PgStoreConfig, RecordStorage};
 pub use retry::RetryPolicy;
 pub use store::{ArtifactStore, Store};
 

@@ -71,6 +71,13 @@ impl<'a, V: Copy> PackedMap<'a, V> {
         let (mut known, mut values, mut other) = (0u64, Vec::with_capacity(map.len()), Vec::new());
         let mut at = 0;
         for (key, value) in map {
+            // Most keys are the next dictionary entry: one comparison instead of two.
+            if dictionary.get(at) == Some(&key.as_str()) {
+                known |= 1 << at;
+                values.push(*value);
+                at += 1;
+                continue;
+            }
             while at < dictionary.len() && dictionary[at] < key.as_str() {
                 at += 1;
             }
@@ -237,6 +244,22 @@ fn owned(strings: &[&str]) -> Vec<String> {
 
 /// The packed bytes of `record` (see the module documentation).
 pub fn pack(record: &GraspRecord) -> Result<Vec<u8>, StoreError> {
+    let mut out = Vec::with_capacity(1024);
+    pack_into(record, &mut out)?;
+    Ok(out)
+}
+
+/// Appends to a `Vec` (postcard's `to_extend` takes its writer by value).
+struct Appender<'v>(&'v mut Vec<u8>);
+
+impl Extend<u8> for Appender<'_> {
+    fn extend<I: IntoIterator<Item = u8>>(&mut self, bytes: I) {
+        self.0.extend(bytes);
+    }
+}
+
+/// [`pack`] appending the bytes to `out`; on an error `out` may hold part of them.
+pub fn pack_into(record: &GraspRecord, out: &mut Vec<u8>) -> Result<(), StoreError> {
     // Destructured without `..`: a field added to the record must be added here too.
     let GraspRecord {
         schema,
@@ -298,9 +321,9 @@ pub fn pack(record: &GraspRecord) -> Result<Vec<u8>, StoreError> {
         config_hash: PackedText::pack(config_hash),
         validation,
     };
-    let mut out = Vec::with_capacity(1024);
     out.push(LAYOUT);
-    postcard::to_extend(&packed, out)
+    postcard::to_extend(&packed, Appender(out))
+        .map(|_| ())
         .map_err(|e| StoreError::InvalidInput(format!("grasp record cannot be packed: {e}")))
 }
 

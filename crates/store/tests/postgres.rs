@@ -703,3 +703,39 @@ async fn migration_0010_gives_stored_grasps_their_blocks() {
     drop(conn);
     db.drop_database().await.expect("drop");
 }
+
+/// A completion that stores grasps commits asynchronously by default and synchronously when
+/// configured; either way its rows are stored, and the setting stays inside its transaction:
+/// the pooled session it ran on commits synchronously afterwards.
+#[tokio::test]
+async fn the_asynchronous_grasp_commit_stays_in_its_transaction() {
+    use dexgrasp_store::GraspCommit;
+    let db = TestDatabase::create(1).await.expect("test database");
+    let batch = fixtures::batch(2, 0, 3);
+    let asynchronous = PgStore::new(db.pool().clone(), PgStoreConfig::default());
+    assert_eq!(asynchronous.config().grasp_commit, GraspCommit::Asynchronous);
+    asynchronous.create_batch(batch.clone()).await.expect("create");
+    let synchronous = PgStore::new(
+        db.pool().clone(),
+        PgStoreConfig { grasp_commit: GraspCommit::Synchronous, ..PgStoreConfig::default() },
+    );
+    let jobs = fixtures::claim(&asynchronous, "w", 2).await;
+    for (job, store) in jobs.iter().zip([&asynchronous, &synchronous]) {
+        let grasps = (0..20).map(|i| fixtures::grasp("handle", "wrap", 1, i)).collect();
+        let done = store
+            .complete(job.lease, Completion { grasps, ..Completion::default() })
+            .await
+            .expect("complete");
+        assert!(matches!(done, CompleteOutcome::Completed { grasps_inserted: 20, .. }), "{done:?}");
+        let setting: String = sqlx::query_scalar("SHOW synchronous_commit")
+            .fetch_one(db.pool())
+            .await
+            .expect("setting");
+        assert_eq!(setting, "on", "the pool's one session after {:?}", store.config().grasp_commit);
+    }
+    for object in &batch.objects {
+        assert_eq!(asynchronous.object_grasps(object.id).await.expect("grasps").len(), 20);
+    }
+    drop((asynchronous, synchronous));
+    db.drop_database().await.expect("drop");
+}

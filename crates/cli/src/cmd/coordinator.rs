@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use dexgrasp_coordinator::{Coordinator, CoordinatorConfig, PoolSizes};
-use dexgrasp_store::{PgStoreConfig, RecordStorage, RetryPolicy};
+use dexgrasp_store::{GraspCommit, PgStoreConfig, RecordStorage, RetryPolicy};
 
 /// Arguments of `dexgrasp coordinator`.
 #[derive(Debug, clap::Args)]
@@ -57,6 +57,18 @@ pub struct Args {
     /// (docs/operations.md).
     #[arg(long, env = "DEXGRASP_GRASP_RECORDS", value_enum, default_value_t = GraspRecords::Packed)]
     grasp_records: GraspRecords,
+    /// How completions that store grasps commit: `async` (without waiting for the WAL flush; a
+    /// database crash can undo the last ~0.6 s of completions, whose jobs are then redone with
+    /// the same results) or `sync` (docs/operations.md).
+    #[arg(long, env = "DEXGRASP_GRASP_COMMIT", value_enum, default_value_t = GraspCommitArg::Async)]
+    grasp_commit: GraspCommitArg,
+}
+
+/// Values of `--grasp-commit`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum GraspCommitArg {
+    Async,
+    Sync,
 }
 
 /// Values of `--grasp-records`.
@@ -94,6 +106,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         records: match args.grasp_records {
             GraspRecords::Packed => RecordStorage::Packed,
             GraspRecords::Text => RecordStorage::Text,
+        },
+        grasp_commit: match args.grasp_commit {
+            GraspCommitArg::Async => GraspCommit::Asynchronous,
+            GraspCommitArg::Sync => GraspCommit::Synchronous,
         },
         ..PgStoreConfig::default()
     };

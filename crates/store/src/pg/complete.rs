@@ -8,7 +8,9 @@ use super::enqueue::{insert_jobs, Inherited};
 use super::grasps::insert_grasps;
 use super::lease::classify_rejection;
 use super::PgStore;
-use crate::{CompleteOutcome, Completion, Lease, ObjectPrepared, PartYield, StoreError};
+use crate::{
+    CompleteOutcome, Completion, GraspCommit, Lease, ObjectPrepared, PartYield, StoreError,
+};
 
 /// The fence: only the running attempt named by the lease may complete the job. Also records the
 /// attempt in the history. Returns what follow-ups inherit.
@@ -55,6 +57,9 @@ impl PgStore {
         }
 
         let mut tx = self.pool.begin().await?;
+        if !completion.grasps.is_empty() && self.config.grasp_commit == GraspCommit::Asynchronous {
+            sqlx::query("SET LOCAL synchronous_commit = off").execute(&mut *tx).await?;
+        }
         if !completion.follow_ups.is_empty() {
             // Share-lock the batch before the job row (the order cancel uses too), so a
             // concurrent cancel either sees the follow-ups or is seen by their insert.

@@ -55,16 +55,6 @@ impl Row<'_> {
     }
 }
 
-/// The record as `storage` stores it: bytes for the `packed` column, or for the `record` column
-/// (JSON text); the other is NULL.
-fn encode(record: &GraspRecord, storage: RecordStorage) -> Result<Vec<u8>, StoreError> {
-    match storage {
-        RecordStorage::Packed => crate::packed::pack(record),
-        RecordStorage::Text => serde_json::to_vec(record)
-            .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}"))),
-    }
-}
-
 /// The column values of `grasps`; a record without an object category takes `default_category`.
 fn rows_of<'a>(
     grasps: &'a [GraspRecord],
@@ -144,8 +134,10 @@ pub(super) async fn insert_grasps(
     let Some(category) = category else {
         // Still refuse records that do not fit the columns.
         rows_of(&grasps, "")?;
+        let mut scratch = CopyWriter(Vec::new());
         for grasp in &grasps {
-            encode(grasp, storage)?;
+            scratch.0.clear();
+            scratch.record(grasp, storage)?;
         }
         return Ok(0);
     };
@@ -440,10 +432,8 @@ async fn send_rows<'c>(
     let ids = layout.iter().flat_map(|(first, positions)| (*first..).zip(positions));
     for (id, &position) in ids {
         let written = match grasps.get_mut(position).and_then(Option::take) {
-            Some(record) => row_of(position, &record, default_category).and_then(|row| {
-                let encoded = encode(&record, storage)?;
-                out.row(id, object_id, batch_id, job_id, &row, &encoded, storage)
-            }),
+            Some(record) => row_of(position, &record, default_category)
+                .and_then(|row| out.row(id, object_id, batch_id, job_id, &row, &record, storage)),
             None => Err(StoreError::Corrupt(format!("grasp {position} laid out twice"))),
         };
         if let Err(e) = written {
@@ -463,8 +453,8 @@ async fn send_rows<'c>(
 struct CopyWriter(Vec<u8>);
 
 impl CopyWriter {
-    /// One tuple: the row's columns in [`COLUMNS`] order, `record` (encoded as `storage` says)
-    /// in its column and NULL in the other.
+    /// One tuple: the row's columns in [`COLUMNS`] order, `record` encoded as `storage` says in
+    /// its column and NULL in the other.
     #[allow(clippy::too_many_arguments)]
     fn row(
         &mut self,
@@ -473,7 +463,7 @@ impl CopyWriter {
         batch_id: Uuid,
         job_id: JobId,
         row: &Row<'_>,
-        record: &[u8],
+        record: &GraspRecord,
         storage: RecordStorage,
     ) -> Result<(), StoreError> {
         self.i16(17);
@@ -495,17 +485,37 @@ impl CopyWriter {
         self.field(&row.seed.to_be_bytes())?;
         self.field(&row.index.to_be_bytes())?;
         self.field(&[u8::from(row.valid)])?;
-        match storage {
-            RecordStorage::Packed => {
-                self.field(record)?;
-                self.i32(-1);
-            }
-            RecordStorage::Text => {
-                self.i32(-1);
-                self.field(record)?;
-            }
+        if storage == RecordStorage::Text {
+            self.i32(-1);
+        }
+        self.record(record, storage)?;
+        if storage == RecordStorage::Packed {
+            self.i32(-1);
         }
         Ok(())
+    }
+
+    /// `record` as one field, encoded in place: packed ([`crate::packed`]) or as the JSON text
+    /// serde_json writes. On an error nothing of it stays written.
+    fn record(&mut self, record: &GraspRecord, storage: RecordStorage) -> Result<(), StoreError> {
+        let at = self.0.len();
+        self.i32(0); // the length, patched below
+        let written = match storage {
+            RecordStorage::Packed => crate::packed::pack_into(record, &mut self.0),
+            RecordStorage::Text => serde_json::to_writer(&mut self.0, record)
+                .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}"))),
+        };
+        let length = written.and_then(|()| Self::len(self.0.len() - at - 4));
+        match length {
+            Ok(n) => {
+                self.0[at..at + 4].copy_from_slice(&n.to_be_bytes());
+                Ok(())
+            }
+            Err(e) => {
+                self.0.truncate(at);
+                Err(e)
+            }
+        }
     }
 
     fn i16(&mut self, v: i16) {

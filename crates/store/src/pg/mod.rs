@@ -12,6 +12,8 @@ pub struct PgStoreConfig {
     pub claim_overfetch: u32,
     /// How new grasp records are stored.
     pub records: RecordStorage,
+    /// How completions that store grasps commit.
+    pub grasp_commit: GraspCommit,
 }
 
 impl Default for PgStoreConfig {
@@ -20,6 +22,7 @@ impl Default for PgStoreConfig {
             retry: RetryPolicy::default(),
             claim_overfetch: 4,
             records: RecordStorage::default(),
+            grasp_commit: GraspCommit::default(),
         }
     }
 }
@@ -34,6 +37,26 @@ pub enum RecordStorage {
     Packed,
     /// The record's JSON text: three times the disk, served as stored.
     Text,
+}
+
+/// How a completion that stores grasps commits.
+///
+/// Its transaction holds the job's state change and every result together, so whichever way it
+/// commits, a crash of PostgreSQL never leaves half a completion behind.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum GraspCommit {
+    /// With `synchronous_commit = off`: the commit returns before its WAL is on disk (the WAL
+    /// writer flushes it within 3 × `wal_writer_delay`, 0.6 s by default, and any later
+    /// synchronous commit, such as the next claim, flushes it too). A crash of the database
+    /// within that window loses the completion whole: the job is running again with its old
+    /// attempt, its lease expires, and it is redone, with the same grasps (jobs are
+    /// deterministic), so the dataset loses nothing; what readers saw of it meanwhile comes back
+    /// under new ids. Saves the WAL flush of the completion's rows (~1.6 µs per validated grasp
+    /// on a 2-core host: a fifth of its ingestion).
+    #[default]
+    Asynchronous,
+    /// Waits for the WAL flush, as every other transaction of the store does.
+    Synchronous,
 }
 
 /// [`Store`](crate::Store) and [`ArtifactStore`](crate::ArtifactStore) on PostgreSQL; artifacts
