@@ -187,7 +187,7 @@ async fn stored_candidates<'a>(
         .keys()
         .map(|(part, style, seed)| format!("{object_id}\u{1f}{part}\u{1f}{style}\u{1f}{seed}"))
         .collect();
-    // `unnest` yields in array order, so the locks are taken in the (sorted) order of `locks`.
+    // `unnest` yields in array order, so every completion takes its locks in the keys' order.
     sqlx::query(
         "SELECT pg_advisory_xact_lock(hashtextextended(k, 0)) FROM unnest($1::text[]) AS k",
     )
