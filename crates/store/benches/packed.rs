@@ -3,7 +3,9 @@
 //! - `pack`: what ingestion does to each record;
 //! - `write_json`: what each served record costs (decode + serde_json);
 //! - `serde_json`: the record's JSON serialisation alone, for comparison (ingestion's per-record
-//!   cost when records were stored as text).
+//!   cost when records were stored as text);
+//! - `from_json`: parsing the record from that JSON, what the coordinator does to every grasp
+//!   of a completion (workers send job outputs as JSON).
 //!
 //! `cargo bench -p dexgrasp-store --bench packed`
 
@@ -31,6 +33,9 @@ fn records(c: &mut Criterion) {
     });
     group.bench_function("serde_json", |b| {
         b.iter(|| serde_json::to_string(black_box(&record)).unwrap())
+    });
+    group.bench_function("from_json", |b| {
+        b.iter(|| serde_json::from_str::<dexgrasp_format::GraspRecord>(black_box(&json)).unwrap())
     });
     group.finish();
 }
