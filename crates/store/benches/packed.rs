@@ -4,8 +4,10 @@
 //! - `write_json`: what each served record costs (decode + serde_json);
 //! - `serde_json`: the record's JSON serialisation alone, for comparison (ingestion's per-record
 //!   cost when records were stored as text);
-//! - `from_json`: parsing the record from that JSON, what the coordinator does to every grasp
-//!   of a completion (workers send job outputs as JSON).
+//! - `from_json`: parsing the record from that JSON;
+//! - `from_json_value`: parsing it into a `serde_json::Value` and the record from that, what the
+//!   coordinator does to every grasp of a completion (workers send job outputs as JSON, which
+//!   `dexgrasp_pipeline::expand` takes as a `Value`).
 //!
 //! `cargo bench -p dexgrasp-store --bench packed`
 
@@ -36,6 +38,12 @@ fn records(c: &mut Criterion) {
     });
     group.bench_function("from_json", |b| {
         b.iter(|| serde_json::from_str::<dexgrasp_format::GraspRecord>(black_box(&json)).unwrap())
+    });
+    group.bench_function("from_json_value", |b| {
+        b.iter(|| {
+            let value: serde_json::Value = serde_json::from_str(black_box(&json)).unwrap();
+            <dexgrasp_format::GraspRecord as serde::Deserialize>::deserialize(&value).unwrap()
+        })
     });
     group.finish();
 }
