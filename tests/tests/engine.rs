@@ -312,6 +312,14 @@ async fn a_stale_completion_is_rejected_and_changes_nothing() {
         (JobState::Running, current.attempt),
         "the current lease is untouched"
     );
+    // A result that is not JSON is refused as the request's fault and changes nothing.
+    let mut garbage = complete(current);
+    garbage.result.truncate(garbage.result.len() / 2);
+    let refused = client.complete(garbage).await.expect_err("a truncated result");
+    assert_eq!(refused.code(), tonic::Code::InvalidArgument, "{refused:?}");
+    assert!(refused.message().contains("result is not JSON"), "{refused:?}");
+    let job = env.store.job(old.job_id).await.unwrap().unwrap();
+    assert_eq!((job.state, job.attempt), (JobState::Running, current.attempt));
     let fresh = client.complete(complete(current)).await.unwrap().into_inner();
     assert!(fresh.accepted);
     assert_eq!(fresh.grasps_stored, 10);

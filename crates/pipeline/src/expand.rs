@@ -90,13 +90,13 @@ impl Effects {
 
 /// The effects of a job of `kind` with input `payload` that produced `result`. Pure: expanding
 /// the same completion twice gives the same follow-ups with the same dedupe keys.
-pub fn expand(
+pub fn expand<R: JobResult + ?Sized>(
     kind: JobKind,
     payload: &serde_json::Value,
-    result: &serde_json::Value,
+    result: &R,
 ) -> Result<Effects, JobError> {
     match kind {
-        JobKind::Echo => echo::expand(&parse(kind, payload)?, parse(kind, result)?),
+        JobKind::Echo => echo::expand(&parse(kind, payload)?, parse_output(kind, result)?),
         JobKind::PrepareObject => {
             prepare::expand(&parse(kind, payload)?, parse_output(kind, result)?)
         }
@@ -109,12 +109,35 @@ pub fn expand(
     }
 }
 
+/// A job's output as it reaches [`expand`]: the JSON text a worker sent, or a `Value` (a local
+/// run). Parsing the text straight into the kind's output type costs half as much as parsing it
+/// into a `Value` first and the type from that (a whole validated grasp record: 14 µs against
+/// 28 µs, `cargo bench -p dexgrasp-store --bench packed`), and a `validate_part` output is
+/// thousands of them.
+pub trait JobResult {
+    /// The output as a `T`.
+    fn parse_as<T: serde::de::DeserializeOwned>(&self) -> serde_json::Result<T>;
+}
+
+impl JobResult for serde_json::Value {
+    fn parse_as<T: serde::de::DeserializeOwned>(&self) -> serde_json::Result<T> {
+        T::deserialize(self)
+    }
+}
+
+/// JSON text.
+impl JobResult for [u8] {
+    fn parse_as<T: serde::de::DeserializeOwned>(&self) -> serde_json::Result<T> {
+        serde_json::from_slice(self)
+    }
+}
+
 /// Parses a job's output; a mismatch is permanent (the worker runs another pipeline version).
-fn parse_output<T: serde::de::DeserializeOwned>(
+fn parse_output<T: serde::de::DeserializeOwned, R: JobResult + ?Sized>(
     kind: JobKind,
-    value: &serde_json::Value,
+    result: &R,
 ) -> Result<T, JobError> {
-    T::deserialize(value).map_err(|e| {
+    result.parse_as().map_err(|e| {
         JobError::permanent(format!(
             "malformed `{kind}` output: {e} (hint: the worker must run the coordinator's pipeline version)"
         ))

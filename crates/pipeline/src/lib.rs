@@ -32,7 +32,7 @@ pub use artifact::{digest_hex, Artifact, ArtifactSet};
 pub use cache::{PreparedCache, DEFAULT_PREPARED_CAPACITY};
 pub use config::{PipelineConfig, DEFAULT_HAND};
 pub use error::JobError;
-pub use expand::{expand, Effects, FollowUp, ObjectFindings, PartFindings, ShardYield};
+pub use expand::{expand, Effects, FollowUp, JobResult, ObjectFindings, PartFindings, ShardYield};
 pub use kind::JobKind;
 
 /// What a job function returns: its output as JSON (the kind's output type) and the artifacts

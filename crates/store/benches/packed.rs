@@ -6,8 +6,9 @@
 //!   cost when records were stored as text);
 //! - `from_json`: parsing the record from that JSON;
 //! - `from_json_value`: parsing it into a `serde_json::Value` and the record from that, what the
-//!   coordinator does to every grasp of a completion (workers send job outputs as JSON, which
-//!   `dexgrasp_pipeline::expand` takes as a `Value`).
+//!   coordinator did to every grasp of a completion before it parsed outputs from their text;
+//! - `check_json`: the syntax check the coordinator makes of a completion's output before
+//!   parsing it (`IgnoredAny`: nothing is built).
 //!
 //! `cargo bench -p dexgrasp-store --bench packed`
 
@@ -38,6 +39,9 @@ fn records(c: &mut Criterion) {
     });
     group.bench_function("from_json", |b| {
         b.iter(|| serde_json::from_str::<dexgrasp_format::GraspRecord>(black_box(&json)).unwrap())
+    });
+    group.bench_function("check_json", |b| {
+        b.iter(|| serde_json::from_str::<serde::de::IgnoredAny>(black_box(&json)).unwrap())
     });
     group.bench_function("from_json_value", |b| {
         b.iter(|| {

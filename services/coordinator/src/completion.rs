@@ -6,7 +6,7 @@
 //! transaction. Expansion is pure and follow-ups carry dedupe keys, so a repeated completion
 //! (or two coordinator replicas completing the same job) creates nothing twice.
 
-use dexgrasp_pipeline::{Effects, JobKind};
+use dexgrasp_pipeline::{Effects, JobKind, JobResult};
 use dexgrasp_proto::v1::ArtifactUpload;
 use dexgrasp_store::{
     Completion, JobInfo, NewArtifact, NewJob, NewPart, ObjectPrepared, PartYield, Sha256Digest,
@@ -54,9 +54,9 @@ fn media_type(kind: &str) -> String {
 }
 
 /// The completion of `job` whose worker reported `result` and uploaded `artifacts`.
-pub fn completion(
+pub fn completion<R: JobResult + ?Sized>(
     job: &JobInfo,
-    result: &serde_json::Value,
+    result: &R,
     artifacts: Vec<NewArtifact>,
 ) -> Result<Completion, CompletionError> {
     completion_of(&job.kind, &job.payload, result, artifacts)
@@ -64,10 +64,10 @@ pub fn completion(
 
 /// The completion of a job of `kind` with input `payload` whose worker reported `result` and
 /// uploaded `artifacts`.
-pub fn completion_of(
+pub fn completion_of<R: JobResult + ?Sized>(
     kind: &str,
     payload: &serde_json::Value,
-    result: &serde_json::Value,
+    result: &R,
     artifacts: Vec<NewArtifact>,
 ) -> Result<Completion, CompletionError> {
     let kind: JobKind = kind

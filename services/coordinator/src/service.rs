@@ -171,12 +171,15 @@ impl WorkerService for WorkerGrpc {
         };
         let artifacts = completion::artifacts(request.artifacts)
             .map_err(|e| Status::invalid_argument(e.to_string()))?;
-        let result: serde_json::Value = serde_json::from_slice(&request.result)
+        // Text that is not JSON at all is the request's fault; JSON that is not the kind's
+        // output is recorded as a failed attempt below. Checking the syntax first (nothing is
+        // built) keeps the two apart while the output is parsed straight from the bytes.
+        serde_json::from_slice::<serde::de::IgnoredAny>(&request.result)
             .map_err(|e| Status::invalid_argument(format!("result is not JSON: {e}")))?;
         let completion = match completion::completion_of(
             &job.kind,
             &job.payload,
-            &result,
+            request.result.as_slice(),
             artifacts,
         ) {
             Ok(c) => c,
