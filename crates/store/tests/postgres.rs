@@ -503,14 +503,11 @@ async fn completions_keep_every_grasp_in_one_block_of_its_keys() {
         assert_eq!((x.0 + y.0, x.1 + y.1), (300, 300), "race {race}: {x:?} {y:?}");
     }
 
-    let count = |sql: &'static str| {
-        let pool = db.pool().clone();
-        async move { sqlx::query_scalar::<_, i64>(sql).fetch_one(&pool).await.expect(sql) }
-    };
     let raced = 300 * RACES as i64;
-    assert_eq!(count("SELECT count(*) FROM grasps").await, 613 + 50 + 100 + raced);
+    assert_eq!(count_of(&db, "SELECT count(*) FROM grasps").await, 613 + 50 + 100 + raced);
     assert_eq!(
-        count(
+        count_of(
+            &db,
             "SELECT count(*) FROM (SELECT 1 FROM grasps \
              GROUP BY object_id, part, style, seed, init_index HAVING count(*) > 1) AS d"
         )
@@ -520,7 +517,8 @@ async fn completions_keep_every_grasp_in_one_block_of_its_keys() {
     );
     blocks_cover_the_rows(&db).await;
     assert_eq!(
-        count(
+        count_of(
+            &db,
             "SELECT count(*) FROM grasp_blocks b WHERE last_id - first_id + 1 > 256 \
                 OR last_id - first_id + 1 <> (SELECT count(*) FROM grasps g \
                                               WHERE g.id BETWEEN b.first_id AND b.last_id)"
@@ -532,7 +530,7 @@ async fn completions_keep_every_grasp_in_one_block_of_its_keys() {
     // 600 + 100 wraps of seed 1 in blocks of 256 at most: one completion's 600 (3 blocks) and the
     // next one's 100 (1); each race's 300 pinches take 2; the other runs a block each.
     let blocks = 3 + 1 + 1 + 1 + 1 + 2 * RACES as i64;
-    assert_eq!(count("SELECT count(*) FROM grasp_blocks").await, blocks);
+    assert_eq!(count_of(&db, "SELECT count(*) FROM grasp_blocks").await, blocks);
 
     // Pages of 7 through the blocks against the filter applied to every row.
     let rows = sqlx::query(
@@ -616,12 +614,9 @@ async fn completions_keep_every_grasp_in_one_block_of_its_keys() {
 
 /// Every grasp lies in exactly one block of `grasp_blocks`, and that block's keys are the row's.
 async fn blocks_cover_the_rows(db: &TestDatabase) {
-    let count = |sql: &'static str| {
-        let pool = db.pool().clone();
-        async move { sqlx::query_scalar::<_, i64>(sql).fetch_one(&pool).await.expect(sql) }
-    };
     assert_eq!(
-        count(
+        count_of(
+            db,
             "SELECT count(*) FROM grasps g WHERE (SELECT count(*) FROM grasp_blocks b \
              WHERE g.id BETWEEN b.first_id AND b.last_id) <> 1"
         )
@@ -630,7 +625,8 @@ async fn blocks_cover_the_rows(db: &TestDatabase) {
         "a grasp outside every block, or in two"
     );
     assert_eq!(
-        count(
+        count_of(
+            db,
             "SELECT count(*) FROM grasps g JOIN grasp_blocks b \
                ON g.id BETWEEN b.first_id AND b.last_id \
              WHERE (g.object_id, g.batch_id, g.category, g.part, g.style, g.seed) \
@@ -641,6 +637,11 @@ async fn blocks_cover_the_rows(db: &TestDatabase) {
         0,
         "a grasp in a block of other keys"
     );
+}
+
+/// The one `bigint` that `sql` selects.
+async fn count_of(db: &TestDatabase, sql: &str) -> i64 {
+    sqlx::query_scalar(sql).fetch_one(db.pool()).await.expect(sql)
 }
 
 /// Migration 0010 on a database that holds grasps: the schema of migrations 0001–0009 (in a

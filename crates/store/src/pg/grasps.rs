@@ -161,7 +161,6 @@ pub(super) async fn insert_grasps(
     // Each block's first id and the positions of its records.
     let layout: Vec<(i64, Vec<usize>)> =
         blocks.iter().map(|b| (b.first_id, b.rows.iter().map(|r| r.position).collect())).collect();
-    drop((blocks, stored));
     let copy = send_rows(conn, object_id, batch_id, job_id, &layout, grasps, &category, storage);
     let inserted = copy.await?.finish().await?;
     add_totals(conn, object_id, batch_id, &totals).await?;
