@@ -11,6 +11,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use dexgrasp_coordinator::rest::{nodelay, router_with, ApiContext, RestConfig};
+use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_format::{GraspRecord, Validation, Wrist};
 use dexgrasp_store::testing::TestDatabase;
 use dexgrasp_store::{ClaimRequest, Completion, PartYield, PgStore, PgStoreConfig, Store};
@@ -202,7 +203,7 @@ impl App {
                 y.valid += 1;
             }
             let completion = Completion {
-                grasps: records.iter().map(|g| g.record.clone()).collect(),
+                grasps: records.iter().map(|g| PackedGrasp::pack(&g.record).unwrap()).collect(),
                 yields: yields.into_values().collect(),
                 ..Completion::default()
             };
@@ -421,6 +422,7 @@ async fn paging_by_seven_returns_each_grasp_once_while_another_batch_inserts() {
                     .collect();
                 let grasps = (0..200)
                     .map(|i| Generated::new(&id, o["category"].as_str().unwrap(), &parts, i).record)
+                    .map(|r| PackedGrasp::pack(&r).unwrap())
                     .collect();
                 store
                     .complete(job.lease, Completion { grasps, ..Completion::default() })

@@ -297,6 +297,7 @@ async fn a_stale_completion_is_rejected_and_changes_nothing() {
         worker_id: "any".into(),
         lease: Some(lease),
         result: serde_json::to_vec(&output.result).unwrap(),
+        grasps: output.grasps.iter().map(|g| dexgrasp_format::packed::pack(g).unwrap()).collect(),
         artifacts: Vec::new(),
         duration_ms: 1,
     };
@@ -320,6 +321,16 @@ async fn a_stale_completion_is_rejected_and_changes_nothing() {
     assert!(refused.message().contains("result is not JSON"), "{refused:?}");
     let job = env.store.job(old.job_id).await.unwrap().unwrap();
     assert_eq!((job.state, job.attempt), (JobState::Running, current.attempt));
+    // So is a grasp that is not a packed record.
+    let mut garbage = complete(current);
+    let last = garbage.grasps[3].len() - 1;
+    garbage.grasps[3].truncate(last);
+    let refused = client.complete(garbage).await.expect_err("a truncated grasp");
+    assert_eq!(refused.code(), tonic::Code::InvalidArgument, "{refused:?}");
+    assert!(refused.message().contains("grasp 3: packed grasp record"), "{refused:?}");
+    let job = env.store.job(old.job_id).await.unwrap().unwrap();
+    assert_eq!((job.state, job.attempt), (JobState::Running, current.attempt));
+    assert!(env.store.object_grasps(ids[0]).await.unwrap().is_empty());
     let fresh = client.complete(complete(current)).await.unwrap().into_inner();
     assert!(fresh.accepted);
     assert_eq!(fresh.grasps_stored, 10);

@@ -9,6 +9,8 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+pub mod packed;
+
 /// The schema version this crate reads and writes.
 pub const SCHEMA_VERSION: u32 = 1;
 

@@ -11,6 +11,7 @@
 
 use std::collections::BTreeMap;
 
+use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_format::{GraspRecord, Validation, Wrist, SCHEMA_VERSION};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest as _, Sha256};
@@ -77,9 +78,6 @@ pub struct EchoOutput {
     /// Digest of the emitted artifact.
     #[serde(default)]
     pub artifact: Option<String>,
-    /// The synthetic grasp records.
-    #[serde(default)]
-    pub grasps: Vec<GraspRecord>,
 }
 
 /// The dedupe key of an echo job.
@@ -122,23 +120,27 @@ pub(crate) fn run(input: &EchoInput, artifacts: &ArtifactSet) -> Result<JobOutpu
     let output = EchoOutput {
         chain: hex::encode(state),
         artifact: artifact.as_ref().map(|a| a.digest.clone()),
-        grasps,
     };
     let result = serde_json::to_value(&output)
         .map_err(|e| JobError::permanent(format!("echo output does not serialise: {e}")))?;
-    Ok(JobOutput { result, artifacts: artifact.into_iter().collect() })
+    Ok(JobOutput { result, grasps, artifacts: artifact.into_iter().collect() })
 }
 
-pub(crate) fn expand(input: &EchoInput, output: EchoOutput) -> Result<Effects, JobError> {
+pub(crate) fn expand(
+    input: &EchoInput,
+    output: EchoOutput,
+    grasps: Vec<PackedGrasp>,
+) -> Result<Effects, JobError> {
+    crate::expand::grasps_of_part(JobKind::Echo, &grasps, &input.part, &input.style)?;
     let summary = serde_json::json!({
         "chain": output.chain,
         "artifact": output.artifact,
-        "grasps": output.grasps.len(),
+        "grasps": grasps.len(),
     });
-    let yields = if output.grasps.is_empty() {
+    let yields = if grasps.is_empty() {
         Vec::new()
     } else {
-        let n = output.grasps.len() as u64;
+        let n = grasps.len() as u64;
         vec![ShardYield {
             part: input.part.clone(),
             style: input.style.clone(),
@@ -158,7 +160,7 @@ pub(crate) fn expand(input: &EchoInput, output: EchoOutput) -> Result<Effects, J
             job(&child)
         })
         .collect();
-    Ok(Effects { summary, grasps: output.grasps, yields, follow_ups, object: None })
+    Ok(Effects { summary, grasps, yields, follow_ups, object: None })
 }
 
 /// `len` pseudo-random bytes: SHA-256 in counter mode keyed by `state`.
@@ -284,8 +286,8 @@ mod tests {
             run(&EchoInput { first_index: 3, grasps: 2, ..input() }, &ArtifactSet::new()).unwrap();
         let b =
             run(&EchoInput { first_index: 4, grasps: 1, ..input() }, &ArtifactSet::new()).unwrap();
-        assert_eq!(a.result["grasps"][1], b.result["grasps"][0]);
-        assert_eq!(b.result["grasps"][0]["index"], 4);
+        assert_eq!(a.grasps[1], b.grasps[0]);
+        assert_eq!(b.grasps[0].index, 4);
     }
 
     #[test]
@@ -305,7 +307,8 @@ mod tests {
             ..input()
         };
         let out = run(&parent, &ArtifactSet::new()).unwrap();
-        let effects = expand(&parent, serde_json::from_value(out.result).unwrap()).unwrap();
+        let grasps = crate::pack_grasps(&out.grasps).unwrap();
+        let effects = expand(&parent, serde_json::from_value(out.result).unwrap(), grasps).unwrap();
         assert_eq!(effects.grasps.len(), 3);
         assert_eq!(effects.follow_ups.len(), 1);
         let child: EchoInput =

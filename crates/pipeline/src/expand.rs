@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use dexgrasp_format::GraspRecord;
+use dexgrasp_format::packed::PackedGrasp;
 
 use crate::{echo, parse, prepare, synthesize, validate, JobError, JobKind};
 
@@ -65,8 +65,8 @@ pub struct ObjectFindings {
 pub struct Effects {
     /// Small summary kept on the job row (bulky parts of the output removed).
     pub summary: serde_json::Value,
-    /// Grasp rows to store.
-    pub grasps: Vec<GraspRecord>,
+    /// Grasp rows to store, packed.
+    pub grasps: Vec<PackedGrasp>,
     /// Validation counts to add to the running totals.
     pub yields: Vec<ShardYield>,
     /// Jobs to enqueue.
@@ -88,24 +88,56 @@ impl Effects {
     }
 }
 
-/// The effects of a job of `kind` with input `payload` that produced `result`. Pure: expanding
-/// the same completion twice gives the same follow-ups with the same dedupe keys.
+/// The effects of a job of `kind` with input `payload` that produced `result` and `grasps`.
+/// Pure: expanding the same completion twice gives the same follow-ups with the same dedupe
+/// keys. Grasps from a kind that makes none, or for another part or style than the job's, are
+/// a malformed output.
 pub fn expand<R: JobResult + ?Sized>(
     kind: JobKind,
     payload: &serde_json::Value,
     result: &R,
+    grasps: Vec<PackedGrasp>,
 ) -> Result<Effects, JobError> {
     match kind {
-        JobKind::Echo => echo::expand(&parse(kind, payload)?, parse_output(kind, result)?),
+        JobKind::Echo => echo::expand(&parse(kind, payload)?, parse_output(kind, result)?, grasps),
         JobKind::PrepareObject => {
+            no_grasps(kind, &grasps)?;
             prepare::expand(&parse(kind, payload)?, parse_output(kind, result)?)
         }
         JobKind::SynthesizePart => {
+            no_grasps(kind, &grasps)?;
             synthesize::expand(&parse(kind, payload)?, parse_output(kind, result)?)
         }
         JobKind::ValidatePart => {
-            validate::expand(&parse(kind, payload)?, parse_output(kind, result)?)
+            validate::expand(&parse(kind, payload)?, parse_output(kind, result)?, grasps)
         }
+    }
+}
+
+fn no_grasps(kind: JobKind, grasps: &[PackedGrasp]) -> Result<(), JobError> {
+    if grasps.is_empty() {
+        return Ok(());
+    }
+    Err(JobError::permanent(format!(
+        "malformed `{kind}` output: {} grasps from a kind that makes none",
+        grasps.len()
+    )))
+}
+
+/// Checks that every grasp is for the job's `part` and `style`.
+pub(crate) fn grasps_of_part(
+    kind: JobKind,
+    grasps: &[PackedGrasp],
+    part: &str,
+    style: &str,
+) -> Result<(), JobError> {
+    match grasps.iter().map(PackedGrasp::keys).find(|k| k.part != part || k.style != style) {
+        None => Ok(()),
+        Some(k) => Err(JobError::permanent(format!(
+            "malformed `{kind}` output: grasp {} is for part `{}` / style `{}`, not the job's \
+             `{part}` / `{style}`",
+            k.index, k.part, k.style
+        ))),
     }
 }
 

@@ -16,6 +16,9 @@
 //! This crate knows nothing of gRPC or SQL: inputs are values and bytes, outputs are values and
 //! bytes.
 
+use dexgrasp_format::packed::PackedGrasp;
+use dexgrasp_format::GraspRecord;
+
 mod artifact;
 mod cache;
 mod config;
@@ -35,14 +38,34 @@ pub use error::JobError;
 pub use expand::{expand, Effects, FollowUp, JobResult, ObjectFindings, PartFindings, ShardYield};
 pub use kind::JobKind;
 
-/// What a job function returns: its output as JSON (the kind's output type) and the artifacts
-/// the output names by digest.
+/// What a job function returns: its output as JSON (the kind's output type), the grasps it
+/// produced and the artifacts the output names by digest.
+///
+/// The grasps travel apart from the JSON: a worker sends them packed
+/// (`dexgrasp_format::packed`), a third of the bytes of their JSON and read by the coordinator
+/// without parsing any of it (a whole validated record: ~1 µs to check and read its keys
+/// against ~14 µs to parse its JSON).
 #[derive(Debug, Clone, PartialEq)]
 pub struct JobOutput {
     /// The kind's output type, serialised.
     pub result: serde_json::Value,
+    /// Grasps to store, in the order the kind documents.
+    pub grasps: Vec<GraspRecord>,
     /// New artifacts named by `result`.
     pub artifacts: Vec<Artifact>,
+}
+
+/// `records` packed, as [`expand`] takes them; a record the layout cannot hold is a permanent
+/// error.
+pub fn pack_grasps(records: &[GraspRecord]) -> Result<Vec<PackedGrasp>, JobError> {
+    records
+        .iter()
+        .map(|r| {
+            PackedGrasp::pack(r).map_err(|e| {
+                JobError::permanent(format!("grasp {} cannot be packed: {e}", r.index))
+            })
+        })
+        .collect()
 }
 
 /// Digests of the artifacts a job needs before it can run (the worker fetches and caches them).

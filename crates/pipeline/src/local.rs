@@ -43,7 +43,8 @@ pub fn run_with(runner: &Runner, initial: Vec<FollowUp>, inputs: ArtifactSet) ->
     }
     while let Some(job) = queue.pop_front() {
         let outcome = runner.run(job.kind, &job.payload, &run.artifacts).and_then(|output| {
-            let effects = expand(job.kind, &job.payload, &output.result)?;
+            let grasps = crate::pack_grasps(&output.grasps)?;
+            let effects = expand(job.kind, &job.payload, &output.result, grasps)?;
             Ok((output, effects))
         });
         match outcome {
@@ -51,7 +52,7 @@ pub fn run_with(runner: &Runner, initial: Vec<FollowUp>, inputs: ArtifactSet) ->
                 for artifact in output.artifacts {
                     run.artifacts.insert(artifact.digest, Arc::new(artifact.data));
                 }
-                run.grasps.extend(effects.grasps);
+                run.grasps.extend(output.grasps);
                 run.yields.extend(effects.yields);
                 run.objects.extend(effects.object);
                 for follow_up in effects.follow_ups {

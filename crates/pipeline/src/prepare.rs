@@ -219,7 +219,7 @@ pub(crate) fn run(input: &PrepareInput, artifacts: &ArtifactSet) -> Result<JobOu
     };
     let result = serde_json::to_value(&output)
         .map_err(|e| JobError::permanent(format!("prepare output does not serialise: {e}")))?;
-    Ok(JobOutput { result, artifacts: vec![artifact] })
+    Ok(JobOutput { result, grasps: Vec::new(), artifacts: vec![artifact] })
 }
 
 /// Writes the artifacts into a temporary folder and runs the loader and `prepare` on them.

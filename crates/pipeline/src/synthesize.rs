@@ -142,7 +142,7 @@ pub(crate) fn run(
     };
     let result = serde_json::to_value(&output)
         .map_err(|e| JobError::permanent(format!("synthesis output does not serialise: {e}")))?;
-    Ok(JobOutput { result, artifacts: vec![artifact] })
+    Ok(JobOutput { result, grasps: Vec::new(), artifacts: vec![artifact] })
 }
 
 pub(crate) fn expand(

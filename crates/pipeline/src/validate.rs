@@ -5,6 +5,7 @@
 
 use std::collections::BTreeMap;
 
+use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_format::GraspRecord;
 use dexgrasp_validate::{HandSpec, Validator};
 use serde::{Deserialize, Serialize};
@@ -49,8 +50,6 @@ pub struct ValidateOutput {
     /// Rejection counts by reason code; a candidate may have several reasons, so the counts add
     /// up to at least `candidates − valid`.
     pub rejections: BTreeMap<String, u64>,
-    /// The valid grasps, each with its validation, in index order.
-    pub grasps: Vec<GraspRecord>,
 }
 
 /// The dedupe key of a validation shard.
@@ -133,21 +132,27 @@ pub(crate) fn run(
             grasps.push(record);
         }
     }
-    let output = ValidateOutput { candidates, valid: grasps.len() as u64, rejections, grasps };
+    let output = ValidateOutput { candidates, valid: grasps.len() as u64, rejections };
     let result = serde_json::to_value(&output)
         .map_err(|e| JobError::permanent(format!("validation output does not serialise: {e}")))?;
-    Ok(JobOutput { result, artifacts: Vec::new() })
+    // The valid grasps, each with its validation, in index order.
+    Ok(JobOutput { result, grasps, artifacts: Vec::new() })
 }
 
-pub(crate) fn expand(input: &ValidateInput, output: ValidateOutput) -> Result<Effects, JobError> {
-    if output.valid != output.grasps.len() as u64 || output.valid > output.candidates {
+pub(crate) fn expand(
+    input: &ValidateInput,
+    output: ValidateOutput,
+    grasps: Vec<PackedGrasp>,
+) -> Result<Effects, JobError> {
+    if output.valid != grasps.len() as u64 || output.valid > output.candidates {
         return Err(JobError::permanent(format!(
             "validation output is inconsistent: {} valid of {} candidates but {} grasps",
             output.valid,
             output.candidates,
-            output.grasps.len()
+            grasps.len()
         )));
     }
+    crate::expand::grasps_of_part(JobKind::ValidatePart, &grasps, &input.part, &input.style)?;
     let summary = json!({
         "candidates": output.candidates,
         "valid": output.valid,
@@ -161,5 +166,5 @@ pub(crate) fn expand(input: &ValidateInput, output: ValidateOutput) -> Result<Ef
         valid: output.valid,
         rejections: output.rejections,
     }];
-    Ok(Effects { summary, grasps: output.grasps, yields, follow_ups: Vec::new(), object: None })
+    Ok(Effects { summary, grasps, yields, follow_ups: Vec::new(), object: None })
 }

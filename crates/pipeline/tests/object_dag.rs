@@ -75,10 +75,10 @@ fn the_mug_runs_through_the_whole_dag_deterministically() {
     // Expansion of the prepare job: one synthesis shard per part × style × shard, twice the same.
     let output = run_job(job.kind, &job.payload, &inputs).expect("the mug prepares");
     assert_eq!(output.artifacts.len(), 1);
-    let first = expand(job.kind, &job.payload, &output.result).unwrap();
+    let first = expand(job.kind, &job.payload, &output.result, Vec::new()).unwrap();
     // Again from the JSON text a worker sends, as the coordinator expands it.
     let text = serde_json::to_vec(&output.result).unwrap();
-    let again = expand(job.kind, &job.payload, text.as_slice()).unwrap();
+    let again = expand(job.kind, &job.payload, text.as_slice(), Vec::new()).unwrap();
     assert_eq!(first, again, "expansion is pure, from a Value or from the text");
     let object = first.object.as_ref().expect("prepare reports its findings");
     let parts: Vec<&str> = object.parts.iter().map(|p| p.name.as_str()).collect();

@@ -88,7 +88,9 @@ async fn ingest(store: &Arc<PgStore>, next_seed: &AtomicU64, concurrent: usize) 
         .into_iter()
         .map(|job| {
             let seed = next_seed.fetch_add(1, Ordering::Relaxed);
-            let grasps = (0..GRASPS).map(|i| fixtures::grasp("handle", "wrap", seed, i)).collect();
+            let grasps: Vec<_> =
+                (0..GRASPS).map(|i| fixtures::grasp("handle", "wrap", seed, i)).collect();
+            let grasps = fixtures::packed(&grasps);
             (job.lease, Completion { grasps, ..Completion::default() })
         })
         .collect();

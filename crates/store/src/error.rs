@@ -44,6 +44,16 @@ impl StoreError {
     }
 }
 
+impl From<dexgrasp_format::packed::PackError> for StoreError {
+    fn from(err: dexgrasp_format::packed::PackError) -> Self {
+        use dexgrasp_format::packed::PackError;
+        match err {
+            PackError::Corrupt(message) => Self::Corrupt(message),
+            PackError::Unpackable(message) => Self::InvalidInput(message),
+        }
+    }
+}
+
 impl From<sqlx::Error> for StoreError {
     fn from(err: sqlx::Error) -> Self {
         match &err {

@@ -12,7 +12,8 @@
 
 mod error;
 pub mod model;
-pub mod packed;
+/// The packed form of grasp records, as the grasp table keeps them.
+pub use dexgrasp_format::packed;
 mod pg;
 pub mod read;
 mod retry;

@@ -58,8 +58,11 @@ async fn columns_mirror_the_record(records: RecordStorage) {
     let first = shard(11);
     let job = fixtures::claim(&store, "w", 1).await.remove(0);
     let follow = dexgrasp_store::NewJob::new("noop", "second", serde_json::json!({}));
-    let completion =
-        Completion { grasps: first.clone(), follow_ups: vec![follow], ..Completion::default() };
+    let completion = Completion {
+        grasps: fixtures::packed(&first),
+        follow_ups: vec![follow],
+        ..Completion::default()
+    };
     let done = store.complete(job.lease, completion).await.expect("complete");
     assert!(matches!(done, CompleteOutcome::Completed { grasps_inserted: 3, .. }), "{done:?}");
     let object = batch.objects[0].id;
@@ -70,7 +73,7 @@ async fn columns_mirror_the_record(records: RecordStorage) {
     let second_job = fixtures::claim(&store, "w", 1).await.remove(0);
     let mut second = shard(21);
     second.push(first[2].clone());
-    let completion = Completion { grasps: second.clone(), ..Completion::default() };
+    let completion = Completion { grasps: fixtures::packed(&second), ..Completion::default() };
     let done = store.complete(second_job.lease, completion).await.expect("complete");
     assert!(
         matches!(done, CompleteOutcome::Completed { grasps_inserted: 3, grasps_existing: 1, .. }),
@@ -461,7 +464,11 @@ async fn completions_keep_every_grasp_in_one_block_of_its_keys() {
     let complete = |lease, grasps: Vec<dexgrasp_format::GraspRecord>, follow_ups| {
         let store = store.clone();
         async move {
-            let completion = Completion { grasps, follow_ups, ..Completion::default() };
+            let completion = Completion {
+                grasps: fixtures::packed(&grasps),
+                follow_ups,
+                ..Completion::default()
+            };
             match store.complete(lease, completion).await.expect("complete") {
                 CompleteOutcome::Completed { grasps_inserted, grasps_existing, .. } => {
                     (grasps_inserted, grasps_existing)
@@ -722,9 +729,12 @@ async fn the_asynchronous_grasp_commit_stays_in_its_transaction() {
     );
     let jobs = fixtures::claim(&asynchronous, "w", 2).await;
     for (job, store) in jobs.iter().zip([&asynchronous, &synchronous]) {
-        let grasps = (0..20).map(|i| fixtures::grasp("handle", "wrap", 1, i)).collect();
+        let grasps = (0..20).map(|i| fixtures::grasp("handle", "wrap", 1, i)).collect::<Vec<_>>();
         let done = store
-            .complete(job.lease, Completion { grasps, ..Completion::default() })
+            .complete(
+                job.lease,
+                Completion { grasps: fixtures::packed(&grasps), ..Completion::default() },
+            )
             .await
             .expect("complete");
         assert!(matches!(done, CompleteOutcome::Completed { grasps_inserted: 20, .. }), "{done:?}");

@@ -6,6 +6,7 @@
 //! transaction. Expansion is pure and follow-ups carry dedupe keys, so a repeated completion
 //! (or two coordinator replicas completing the same job) creates nothing twice.
 
+use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_pipeline::{Effects, JobKind, JobResult};
 use dexgrasp_proto::v1::ArtifactUpload;
 use dexgrasp_store::{
@@ -53,27 +54,30 @@ fn media_type(kind: &str) -> String {
     }
 }
 
-/// The completion of `job` whose worker reported `result` and uploaded `artifacts`.
+/// The completion of `job` whose worker reported `result` and `grasps` and uploaded
+/// `artifacts`.
 pub fn completion<R: JobResult + ?Sized>(
     job: &JobInfo,
     result: &R,
+    grasps: Vec<PackedGrasp>,
     artifacts: Vec<NewArtifact>,
 ) -> Result<Completion, CompletionError> {
-    completion_of(&job.kind, &job.payload, result, artifacts)
+    completion_of(&job.kind, &job.payload, result, grasps, artifacts)
 }
 
 /// The completion of a job of `kind` with input `payload` whose worker reported `result` and
-/// uploaded `artifacts`.
+/// `grasps` and uploaded `artifacts`.
 pub fn completion_of<R: JobResult + ?Sized>(
     kind: &str,
     payload: &serde_json::Value,
     result: &R,
+    grasps: Vec<PackedGrasp>,
     artifacts: Vec<NewArtifact>,
 ) -> Result<Completion, CompletionError> {
     let kind: JobKind = kind
         .parse()
         .map_err(|e: dexgrasp_pipeline::JobError| CompletionError::BadResult(e.message))?;
-    let effects = dexgrasp_pipeline::expand(kind, payload, result)
+    let effects = dexgrasp_pipeline::expand(kind, payload, result, grasps)
         .map_err(|e| CompletionError::BadResult(e.message))?;
     into_completion(effects, artifacts)
 }

@@ -9,6 +9,7 @@ use std::pin::Pin;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_proto::v1::worker_service_server::WorkerService;
 use dexgrasp_proto::v1::{
     ArtifactChunk, CompleteRequest, CompleteResponse, FailRequest, FailResponse,
@@ -176,10 +177,22 @@ impl WorkerService for WorkerGrpc {
         // built) keeps the two apart while the output is parsed straight from the bytes.
         serde_json::from_slice::<serde::de::IgnoredAny>(&request.result)
             .map_err(|e| Status::invalid_argument(format!("result is not JSON: {e}")))?;
+        // So are bytes that are not a packed grasp record (reading one checks it and its keys,
+        // ~1 µs for a whole validated record, without building the record).
+        let grasps = request
+            .grasps
+            .into_iter()
+            .enumerate()
+            .map(|(at, bytes)| {
+                PackedGrasp::from_bytes(bytes)
+                    .map_err(|e| Status::invalid_argument(format!("grasp {at}: {e}")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let completion = match completion::completion_of(
             &job.kind,
             &job.payload,
             request.result.as_slice(),
+            grasps,
             artifacts,
         ) {
             Ok(c) => c,

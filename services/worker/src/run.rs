@@ -6,6 +6,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use dexgrasp_format::packed;
 use dexgrasp_pipeline::{required_artifacts, ArtifactSet, JobError, JobKind, JobOutput, Runner};
 use dexgrasp_proto::v1::{
     ArtifactUpload, CompleteRequest, FailRequest, FetchArtifactRequest, HeartbeatRequest, LeaseRef,
@@ -346,10 +347,23 @@ async fn report_completion(
             .await
         }
     };
+    let grasps = match output.grasps.iter().map(packed::pack).collect::<Result<Vec<_>, _>>() {
+        Ok(g) => g,
+        Err(e) => {
+            return report_failure(
+                ctx,
+                key,
+                JobError::permanent(format!("a grasp record cannot be packed: {e}")),
+                lost,
+            )
+            .await
+        }
+    };
     let request = CompleteRequest {
         worker_id: ctx.config.worker_id.clone(),
         lease: Some(lease_ref(key)),
         result,
+        grasps,
         artifacts: output
             .artifacts
             .into_iter()

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::time::Duration;
 
 use chrono::{DateTime, Utc};
-use dexgrasp_format::GraspRecord;
+use dexgrasp_format::packed::PackedGrasp;
 use uuid::Uuid;
 
 use super::{JobId, JobState, NewArtifact, NewJob, NewPart, Sha256Digest};
@@ -16,9 +16,9 @@ pub struct Completion {
     pub result: Option<serde_json::Value>,
     /// Blobs the result refers to (prepared object, candidate shards).
     pub artifacts: Vec<NewArtifact>,
-    /// Grasps of the job's object; ingestion is idempotent on
-    /// `(object, part, style, seed, index)`.
-    pub grasps: Vec<GraspRecord>,
+    /// Grasps of the job's object, packed (a worker sends them so; [`PackedGrasp::pack`] packs
+    /// a record); ingestion is idempotent on `(object, part, style, seed, index)`.
+    pub grasps: Vec<PackedGrasp>,
     /// Validation yield and rejection counts per part and style, added to the running totals.
     pub yields: Vec<PartYield>,
     /// Follow-up jobs (DAG expansion); existing dedupe keys are skipped.

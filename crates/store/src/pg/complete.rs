@@ -30,7 +30,7 @@ impl PgStore {
     pub(super) async fn complete_impl(
         &self,
         lease: Lease,
-        mut completion: Completion,
+        completion: Completion,
     ) -> Result<CompleteOutcome, StoreError> {
         let has_results = !completion.artifacts.is_empty()
             || !completion.grasps.is_empty()
@@ -105,7 +105,7 @@ impl PgStore {
                 object_id,
                 batch_id,
                 lease.job_id,
-                std::mem::take(&mut completion.grasps),
+                &completion.grasps,
                 self.config.records,
             )
             .await?;

@@ -7,15 +7,16 @@
 //! carries no index entry but its primary key, and the candidate key is checked against the
 //! blocks of the same object, part, style and seed before the copy (a re-ingested shard,
 //! overlapping shards) instead of by a unique index. The grasps commit with the rest of the
-//! completion. The record is stored packed ([`crate::packed`], migration 0009: ~1 kB instead
-//! of ~3 kB of JSON for a validated record) or as the JSON text serde_json writes, as
+//! completion. They arrive packed ([`PackedGrasp`], the form workers send) with their column
+//! values read out; the record is stored as those bytes (migration 0009: ~1 kB instead of
+//! ~3 kB of JSON for a validated record) or as the JSON text serde_json writes for it, as
 //! [`RecordStorage`] says; PostgreSQL never parses it. The same transaction adds the inserted
 //! rows to the per object, part and style running totals the dataset table reads
 //! (`grasp_totals`, migration 0008).
 
 use std::collections::{BTreeMap, HashSet};
 
-use dexgrasp_format::GraspRecord;
+use dexgrasp_format::packed::PackedGrasp;
 use sqlx::postgres::PgCopyIn;
 use sqlx::{PgConnection, Row as _};
 use uuid::Uuid;
@@ -31,11 +32,9 @@ const COLUMNS: &str =
     "id, object_id, batch_id, job_id, category, part, style, q1, pen_mm, spen_mm, \
                        contact_fingers, caption, seed, init_index, valid, packed, record";
 
-/// One grasp's column values. The record itself is encoded while the rows stream
-/// ([`send_rows`]).
+/// One grasp's column values, borrowed from its [`PackedGrasp`].
 struct Row<'a> {
-    /// Where the record is in its completion.
-    position: usize,
+    grasp: &'a PackedGrasp,
     category: &'a str,
     part: &'a str,
     style: &'a str,
@@ -57,18 +56,14 @@ impl Row<'_> {
 
 /// The column values of `grasps`; a record without an object category takes `default_category`.
 fn rows_of<'a>(
-    grasps: &'a [GraspRecord],
+    grasps: &'a [PackedGrasp],
     default_category: &'a str,
 ) -> Result<Vec<Row<'a>>, StoreError> {
-    grasps.iter().enumerate().map(|(at, g)| row_of(at, g, default_category)).collect()
+    grasps.iter().map(|g| row_of(g, default_category)).collect()
 }
 
-/// The column values of `grasp`, the `position`-th record of its completion.
-fn row_of<'a>(
-    position: usize,
-    grasp: &'a GraspRecord,
-    default_category: &'a str,
-) -> Result<Row<'a>, StoreError> {
+/// The column values of `grasp`.
+fn row_of<'a>(grasp: &'a PackedGrasp, default_category: &'a str) -> Result<Row<'a>, StoreError> {
     let to_i64 = |v: u64, what: &str| {
         i64::try_from(v).map_err(|_| {
             StoreError::InvalidInput(format!(
@@ -76,10 +71,10 @@ fn row_of<'a>(
             ))
         })
     };
-    let g = grasp;
+    let g = grasp.keys();
     let v = g.validation.as_ref();
     Ok(Row {
-        position,
+        grasp,
         category: if g.object.is_empty() { default_category } else { &g.object },
         part: g.part.as_str(),
         style: g.style.as_str(),
@@ -121,7 +116,7 @@ pub(super) async fn insert_grasps(
     object_id: Uuid,
     batch_id: Uuid,
     job_id: JobId,
-    grasps: Vec<GraspRecord>,
+    grasps: &[PackedGrasp],
     storage: RecordStorage,
 ) -> Result<u64, StoreError> {
     if grasps.is_empty() {
@@ -133,15 +128,10 @@ pub(super) async fn insert_grasps(
         .await?;
     let Some(category) = category else {
         // Still refuse records that do not fit the columns.
-        rows_of(&grasps, "")?;
-        let mut scratch = CopyWriter(Vec::new());
-        for grasp in &grasps {
-            scratch.0.clear();
-            scratch.record(grasp, storage)?;
-        }
+        rows_of(grasps, "")?;
         return Ok(0);
     };
-    let rows = rows_of(&grasps, &category)?;
+    let rows = rows_of(grasps, &category)?;
 
     let stored = stored_candidates(conn, object_id, &rows).await?;
     let mut seen = HashSet::with_capacity(rows.len());
@@ -151,17 +141,12 @@ pub(super) async fn insert_grasps(
     if blocks.is_empty() {
         return Ok(0);
     }
-    // The blocks go in first (nothing references the rows' ids), so that once the rows are
-    // sent nothing needs the records.
     insert_blocks(conn, object_id, batch_id, &blocks).await?;
     let mut totals = Totals::default();
     for row in blocks.iter().flat_map(|b| &b.rows) {
         totals.add(row.part, row.style, row.q1, row.pen_mm, row.spen_mm);
     }
-    // Each block's first id and the positions of its records.
-    let layout: Vec<(i64, Vec<usize>)> =
-        blocks.iter().map(|b| (b.first_id, b.rows.iter().map(|r| r.position).collect())).collect();
-    let copy = send_rows(conn, object_id, batch_id, job_id, &layout, grasps, &category, storage);
+    let copy = send_rows(conn, object_id, batch_id, job_id, &blocks, storage);
     let inserted = copy.await?.finish().await?;
     add_totals(conn, object_id, batch_id, &totals).await?;
     Ok(inserted)
@@ -399,43 +384,30 @@ async fn add_totals(
 }
 
 /// Bytes of `COPY` data sent at a time: the rows are encoded chunk by chunk while PostgreSQL
-/// stores the chunks already sent, so packing the records (~3 us each) overlaps the insert.
+/// stores the chunks already sent.
 const COPY_CHUNK: usize = 256 * 1024;
 
-/// Streams the records of `layout` (per block: its first id and the positions in `grasps` of
-/// its records) with `COPY … FROM STDIN` in PostgreSQL's binary format (header, one tuple per
-/// row, trailer), each record encoded as `storage` says on the way; returns the copy, all sent,
-/// for the caller to finish. A record that cannot be encoded aborts the copy with its error.
-///
-/// Each record is freed as soon as it is written, while its memory is still in the cache from
-/// encoding it: thousands of validated records (three 22-joint maps each) freed later, cold,
-/// took half as long as their whole insert.
-#[allow(clippy::too_many_arguments)]
+/// Streams the rows of `blocks` (each block's ids counting up from its first) with
+/// `COPY … FROM STDIN` in PostgreSQL's binary format (header, one tuple per row, trailer), each
+/// record stored as `storage` says; returns the copy, all sent, for the caller to finish. A row
+/// that cannot be encoded aborts the copy with its error.
 async fn send_rows<'c>(
     conn: &'c mut PgConnection,
     object_id: Uuid,
     batch_id: Uuid,
     job_id: JobId,
-    layout: &[(i64, Vec<usize>)],
-    grasps: Vec<GraspRecord>,
-    default_category: &str,
+    blocks: &[Block<'_>],
     storage: RecordStorage,
 ) -> Result<PgCopyIn<&'c mut PgConnection>, StoreError> {
-    let mut grasps: Vec<Option<GraspRecord>> = grasps.into_iter().map(Some).collect();
     let mut copy =
         conn.copy_in_raw(&format!("COPY grasps ({COLUMNS}) FROM STDIN (FORMAT binary)")).await?;
     let mut out = CopyWriter(Vec::with_capacity(COPY_CHUNK + 16 * 1024));
     out.0.extend_from_slice(b"PGCOPY\n\xff\r\n\0");
     out.i32(0); // flags: no oids
     out.i32(0); // header extension length
-    let ids = layout.iter().flat_map(|(first, positions)| (*first..).zip(positions));
-    for (id, &position) in ids {
-        let written = match grasps.get_mut(position).and_then(Option::take) {
-            Some(record) => row_of(position, &record, default_category)
-                .and_then(|row| out.row(id, object_id, batch_id, job_id, &row, &record, storage)),
-            None => Err(StoreError::Corrupt(format!("grasp {position} laid out twice"))),
-        };
-        if let Err(e) = written {
+    let ids = blocks.iter().flat_map(|b| (b.first_id..).zip(&b.rows));
+    for (id, row) in ids {
+        if let Err(e) = out.row(id, object_id, batch_id, job_id, row, storage) {
             copy.abort(e.to_string()).await?;
             return Err(e);
         }
@@ -452,9 +424,8 @@ async fn send_rows<'c>(
 struct CopyWriter(Vec<u8>);
 
 impl CopyWriter {
-    /// One tuple: the row's columns in [`COLUMNS`] order, `record` encoded as `storage` says in
-    /// its column and NULL in the other.
-    #[allow(clippy::too_many_arguments)]
+    /// One tuple: the row's columns in [`COLUMNS`] order, its record stored as `storage` says
+    /// in its column and NULL in the other.
     fn row(
         &mut self,
         id: i64,
@@ -462,7 +433,6 @@ impl CopyWriter {
         batch_id: Uuid,
         job_id: JobId,
         row: &Row<'_>,
-        record: &GraspRecord,
         storage: RecordStorage,
     ) -> Result<(), StoreError> {
         self.i16(17);
@@ -487,22 +457,24 @@ impl CopyWriter {
         if storage == RecordStorage::Text {
             self.i32(-1);
         }
-        self.record(record, storage)?;
+        self.record(row.grasp, storage)?;
         if storage == RecordStorage::Packed {
             self.i32(-1);
         }
         Ok(())
     }
 
-    /// `record` as one field, encoded in place: packed ([`crate::packed`]) or as the JSON text
-    /// serde_json writes. On an error nothing of it stays written.
-    fn record(&mut self, record: &GraspRecord, storage: RecordStorage) -> Result<(), StoreError> {
+    /// `grasp`'s record as one field: its packed bytes, or the JSON text serde_json writes for
+    /// it, written straight from them. On an error nothing of it stays written.
+    fn record(&mut self, grasp: &PackedGrasp, storage: RecordStorage) -> Result<(), StoreError> {
         let at = self.0.len();
         self.i32(0); // the length, patched below
         let written = match storage {
-            RecordStorage::Packed => crate::packed::pack_into(record, &mut self.0),
-            RecordStorage::Text => serde_json::to_writer(&mut self.0, record)
-                .map_err(|e| StoreError::InvalidInput(format!("grasp record: {e}"))),
+            RecordStorage::Packed => {
+                self.0.extend_from_slice(grasp.bytes());
+                Ok(())
+            }
+            RecordStorage::Text => grasp.write_json(&mut self.0).map_err(StoreError::from),
         };
         let length = written.and_then(|()| Self::len(self.0.len() - at - 4));
         match length {

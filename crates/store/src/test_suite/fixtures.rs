@@ -75,6 +75,15 @@ pub async fn claim_within(
     }
 }
 
+/// `records`, packed as a worker sends them (a record the layout cannot hold panics: fixtures
+/// are packable).
+pub fn packed(records: &[GraspRecord]) -> Vec<dexgrasp_format::packed::PackedGrasp> {
+    records
+        .iter()
+        .map(|r| dexgrasp_format::packed::PackedGrasp::pack(r).expect("a fixture record packs"))
+        .collect()
+}
+
 /// A validated grasp record for `part`/`style` with candidate `index` of `seed`, shaped as
 /// dexgrasp writes them (~3.2 kB of JSON): the Shadow hand's 22 joints at full precision in
 /// `joints`, `pregrasp` and `squeeze`, every energy term, six gravity directions and a SHA-256

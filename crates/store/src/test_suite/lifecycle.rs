@@ -70,7 +70,7 @@ pub async fn completion_is_fenced_and_idempotent(store: Arc<dyn Store>) {
     let job = claim(store.as_ref(), "w", 1).await.remove(0);
     let with_grasps = || Completion {
         result: Some(serde_json::json!({ "ok": true })),
-        grasps: vec![fixtures::grasp("handle", "wrap", 1, 0)],
+        grasps: fixtures::packed(&[fixtures::grasp("handle", "wrap", 1, 0)]),
         follow_ups: vec![NewJob::new(
             "next",
             format!("next/{}", job.lease.job_id),
@@ -139,7 +139,7 @@ pub async fn stale_attempt_after_rescue_changes_nothing(store: Arc<dyn Store>) {
     let stale =
         CompleteOutcome::Rejected(LeaseRejection::Stale { state: JobState::Running, attempt: 2 });
     let completion = Completion {
-        grasps: vec![fixtures::grasp("handle", "wrap", 1, 0)],
+        grasps: fixtures::packed(&[fixtures::grasp("handle", "wrap", 1, 0)]),
         ..Completion::default()
     };
     assert_eq!(store.complete(old.lease, completion.clone()).await.expect("complete"), stale);

@@ -26,7 +26,7 @@ pub async fn grasp_ingestion_is_idempotent(store: Arc<dyn Store>) {
         .complete(
             job.lease,
             Completion {
-                grasps: first_shard.clone(),
+                grasps: fixtures::packed(&first_shard),
                 follow_ups: vec![follow],
                 ..Completion::default()
             },
@@ -41,7 +41,7 @@ pub async fn grasp_ingestion_is_idempotent(store: Arc<dyn Store>) {
     let done = store
         .complete(
             validate.lease,
-            Completion { grasps: second_shard.clone(), ..Completion::default() },
+            Completion { grasps: fixtures::packed(&second_shard), ..Completion::default() },
         )
         .await
         .expect("complete");

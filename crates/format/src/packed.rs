@@ -22,16 +22,26 @@
 //! keeps reading every earlier one. The dictionaries are part of the layout (sorted, so a map's
 //! keys are matched against them in one merge walk). Decoding is strict: a map whose other keys
 //! are unsorted, repeated or in the dictionary, a mask bit outside the dictionary or a value
-//! count that does not match the mask is [`StoreError::Corrupt`], so both read paths see the
+//! count that does not match the mask is [`PackError::Corrupt`], so both read paths see the
 //! same record in whatever bytes they accept.
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 
-use dexgrasp_format::{GraspRecord, GravityResult, ObjectTransform, Validation, Wrist};
+use crate::{GraspRecord, GravityResult, ObjectTransform, Validation, Wrist};
 use serde::{Deserialize, Serialize};
 
-use crate::StoreError;
+/// Why bytes are not a packed record, or a record cannot be packed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PackError {
+    /// The bytes are not a packed record of a known layout (truncated, trailing data,
+    /// inconsistent maps, another layout version).
+    #[error("{0}")]
+    Corrupt(String),
+    /// The record has something the layout cannot hold.
+    #[error("{0}")]
+    Unpackable(String),
+}
 
 mod json;
 
@@ -93,8 +103,8 @@ impl<'a, V: Copy> PackedMap<'a, V> {
 
     /// Whether this is what [`Self::pack`] writes: mask bits inside the dictionary, one value
     /// per bit, other keys strictly increasing and none of them in the dictionary.
-    fn check(&self, dictionary: &[&str], what: &str) -> Result<(), StoreError> {
-        let corrupt = |detail: &str| StoreError::Corrupt(format!("packed grasp {what}: {detail}"));
+    fn check(&self, dictionary: &[&str], what: &str) -> Result<(), PackError> {
+        let corrupt = |detail: &str| PackError::Corrupt(format!("packed grasp {what}: {detail}"));
         if dictionary.len() < 64 && self.known >> dictionary.len() != 0 {
             return Err(corrupt("key bit outside the dictionary"));
         }
@@ -152,13 +162,13 @@ impl<'a> PackedText<'a> {
         }
     }
 
-    fn check(&self) -> Result<(), StoreError> {
+    fn check(&self) -> Result<(), PackError> {
         match self {
             Self::Plain(text) if matches!(Self::pack(text), Self::Hex(_)) => {
-                Err(StoreError::Corrupt("packed grasp config_hash: hex stored as text".into()))
+                Err(PackError::Corrupt("packed grasp config_hash: hex stored as text".into()))
             }
             Self::Hex(bytes) if bytes.is_empty() => {
-                Err(StoreError::Corrupt("packed grasp config_hash: empty hex".into()))
+                Err(PackError::Corrupt("packed grasp config_hash: empty hex".into()))
             }
             _ => Ok(()),
         }
@@ -221,7 +231,7 @@ struct PackedRecord<'a> {
 }
 
 impl PackedRecord<'_> {
-    fn check(&self) -> Result<(), StoreError> {
+    fn check(&self) -> Result<(), PackError> {
         self.joints.check(&JOINTS, "joints")?;
         self.energy.check(&ENERGY_TERMS, "energy")?;
         self.config_hash.check()?;
@@ -243,7 +253,7 @@ fn owned(strings: &[&str]) -> Vec<String> {
 }
 
 /// The packed bytes of `record` (see the module documentation).
-pub fn pack(record: &GraspRecord) -> Result<Vec<u8>, StoreError> {
+pub fn pack(record: &GraspRecord) -> Result<Vec<u8>, PackError> {
     let mut out = Vec::with_capacity(1024);
     pack_into(record, &mut out)?;
     Ok(out)
@@ -259,7 +269,7 @@ impl Extend<u8> for Appender<'_> {
 }
 
 /// [`pack`] appending the bytes to `out`; on an error `out` may hold part of them.
-pub fn pack_into(record: &GraspRecord, out: &mut Vec<u8>) -> Result<(), StoreError> {
+pub fn pack_into(record: &GraspRecord, out: &mut Vec<u8>) -> Result<(), PackError> {
     // Destructured without `..`: a field added to the record must be added here too.
     let GraspRecord {
         schema,
@@ -324,12 +334,12 @@ pub fn pack_into(record: &GraspRecord, out: &mut Vec<u8>) -> Result<(), StoreErr
     out.push(LAYOUT);
     postcard::to_extend(&packed, Appender(out))
         .map(|_| ())
-        .map_err(|e| StoreError::InvalidInput(format!("grasp record cannot be packed: {e}")))
+        .map_err(|e| PackError::Unpackable(format!("grasp record cannot be packed: {e}")))
 }
 
 /// The checked `PackedRecord` in `bytes`, borrowing its strings from them.
-fn decode(bytes: &[u8]) -> Result<PackedRecord<'_>, StoreError> {
-    let corrupt = |detail: String| StoreError::Corrupt(format!("packed grasp record: {detail}"));
+fn decode(bytes: &[u8]) -> Result<PackedRecord<'_>, PackError> {
+    let corrupt = |detail: String| PackError::Corrupt(format!("packed grasp record: {detail}"));
     let Some((&layout, body)) = bytes.split_first() else {
         return Err(corrupt("empty".into()));
     };
@@ -346,8 +356,8 @@ fn decode(bytes: &[u8]) -> Result<PackedRecord<'_>, StoreError> {
 }
 
 /// The record `bytes` was packed from. Bytes that are not a packed record (another layout
-/// version, truncated, trailing data, inconsistent maps) are [`StoreError::Corrupt`].
-pub fn unpack(bytes: &[u8]) -> Result<GraspRecord, StoreError> {
+/// version, truncated, trailing data, inconsistent maps) are [`PackError::Corrupt`].
+pub fn unpack(bytes: &[u8]) -> Result<GraspRecord, PackError> {
     let packed = decode(bytes)?;
     let validation = packed.validation.as_ref().map(|v| Validation {
         valid: v.valid,
@@ -382,9 +392,110 @@ pub fn unpack(bytes: &[u8]) -> Result<GraspRecord, StoreError> {
 
 /// Appends the JSON text of the record packed in `bytes` to `out`: byte for byte what
 /// serde_json writes for [`unpack`]'s record, written straight from the packed form.
-pub fn write_json(bytes: &[u8], out: &mut Vec<u8>) -> Result<(), StoreError> {
+pub fn write_json(bytes: &[u8], out: &mut Vec<u8>) -> Result<(), PackError> {
     let packed = decode(bytes)?;
     json::Json::new(out).record(&packed)
+}
+
+/// The fields of a record that the grasp table keeps in columns of their own (the keys a
+/// grasp is found by and the metrics it is filtered on), read out of its packed bytes.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GraspKeys {
+    /// Object category (`GraspRecord::object`; empty when the record does not name one).
+    pub object: String,
+    /// Part name.
+    pub part: String,
+    /// Style.
+    pub style: String,
+    /// Synthesis seed.
+    pub seed: u64,
+    /// Initial-pose index.
+    pub index: u64,
+    /// The validation's summary, when the record was validated.
+    pub validation: Option<ValidationKeys>,
+}
+
+/// The columns of a validated record.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ValidationKeys {
+    /// Whether every check passed.
+    pub valid: bool,
+    /// Ferrari–Canny ε.
+    pub q1: f64,
+    /// Hand–object penetration, mm.
+    pub pen_mm: f64,
+    /// Self-penetration, mm.
+    pub spen_mm: f64,
+    /// Contacting fingers.
+    pub contact_fingers: Vec<String>,
+    /// Caption.
+    pub caption: String,
+}
+
+/// A packed grasp record with its [`GraspKeys`]: what a completion hands the store. Made from a
+/// record ([`PackedGrasp::pack`]) or from bytes packed elsewhere ([`PackedGrasp::from_bytes`],
+/// checked as strictly as [`unpack`] checks them), so the bytes are always a record the read
+/// paths accept, and the keys are the ones in the bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PackedGrasp {
+    bytes: Vec<u8>,
+    keys: GraspKeys,
+}
+
+impl PackedGrasp {
+    /// `record`, packed.
+    pub fn pack(record: &GraspRecord) -> Result<Self, PackError> {
+        Self::from_bytes(pack(record)?)
+    }
+
+    /// Bytes packed by [`pack`] (here or in another process); [`PackError::Corrupt`] when they
+    /// are not a packed record. Reads the keys without building the record.
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<Self, PackError> {
+        let keys = {
+            let r = decode(&bytes)?;
+            GraspKeys {
+                object: r.object.to_owned(),
+                part: r.part.to_owned(),
+                style: r.style.to_owned(),
+                seed: r.seed,
+                index: r.index,
+                validation: r.validation.as_ref().map(|v| ValidationKeys {
+                    valid: v.valid,
+                    q1: v.q1,
+                    pen_mm: v.pen_mm,
+                    spen_mm: v.spen_mm,
+                    contact_fingers: owned(&v.contact_fingers),
+                    caption: v.caption.to_owned(),
+                }),
+            }
+        };
+        Ok(Self { bytes, keys })
+    }
+
+    /// The packed bytes.
+    pub fn bytes(&self) -> &[u8] {
+        &self.bytes
+    }
+
+    /// The packed bytes, owned.
+    pub fn into_bytes(self) -> Vec<u8> {
+        self.bytes
+    }
+
+    /// The keys read out of the bytes.
+    pub fn keys(&self) -> &GraspKeys {
+        &self.keys
+    }
+
+    /// The record.
+    pub fn record(&self) -> Result<GraspRecord, PackError> {
+        unpack(&self.bytes)
+    }
+
+    /// The record's JSON text, appended to `out` (see [`write_json`]).
+    pub fn write_json(&self, out: &mut Vec<u8>) -> Result<(), PackError> {
+        write_json(&self.bytes, out)
+    }
 }
 
 #[cfg(test)]
@@ -549,8 +660,8 @@ mod tests {
         ];
         for (what, edit) in edits {
             let bytes = encode(edit);
-            assert!(matches!(unpack(&bytes), Err(StoreError::Corrupt(_))), "{what}");
-            assert!(matches!(write_json(&bytes, &mut Vec::new()), Err(StoreError::Corrupt(_))));
+            assert!(matches!(unpack(&bytes), Err(PackError::Corrupt(_))), "{what}");
+            assert!(matches!(write_json(&bytes, &mut Vec::new()), Err(PackError::Corrupt(_))));
         }
         // The unedited re-encoding is accepted: the edits, not the test's encoder, are refused.
         assert_eq!(unpack(&encode(&|_| {})).unwrap(), record);
@@ -589,7 +700,7 @@ mod tests {
         let mut corrupt = 0;
         for bytes in &cases {
             match unpack(bytes) {
-                Err(StoreError::Corrupt(_)) => corrupt += 1,
+                Err(PackError::Corrupt(_)) => corrupt += 1,
                 Err(other) => panic!("unexpected error {other}"),
                 // A flipped float, string or varint byte can still be a record (postcard
                 // accepts some overlong varints); both read paths must agree on it.
@@ -601,5 +712,42 @@ mod tests {
             }
         }
         assert!(corrupt >= packed.len() + 5, "{corrupt} of {} cases rejected", cases.len());
+    }
+
+    #[test]
+    fn a_packed_grasp_carries_the_keys_of_its_record() {
+        for record in cases() {
+            let grasp = PackedGrasp::from_bytes(pack(&record).unwrap()).unwrap();
+            let keys = grasp.keys();
+            assert_eq!(
+                (&keys.object, &keys.part, &keys.style, keys.seed, keys.index),
+                (&record.object, &record.part, &record.style, record.seed, record.index)
+            );
+            match (&keys.validation, &record.validation) {
+                (None, None) => {}
+                (Some(k), Some(v)) => {
+                    assert_eq!(
+                        (k.valid, &k.contact_fingers, &k.caption),
+                        (v.valid, &v.contact_fingers, &v.caption)
+                    );
+                    let bits = |x: f64| x.to_bits();
+                    assert_eq!(
+                        [bits(k.q1), bits(k.pen_mm), bits(k.spen_mm)],
+                        [bits(v.q1), bits(v.pen_mm), bits(v.spen_mm)]
+                    );
+                }
+                (k, v) => panic!("keys {k:?} for validation {v:?}"),
+            }
+            assert_eq!(format!("{:?}", grasp.record().unwrap()), format!("{record:?}"));
+            assert_eq!(grasp, PackedGrasp::pack(&record).unwrap());
+        }
+    }
+
+    #[test]
+    fn bytes_from_elsewhere_that_are_not_a_packed_record_make_no_packed_grasp() {
+        let packed = pack(&record()).unwrap();
+        for bad in [Vec::new(), packed[..packed.len() - 1].to_vec(), [&packed[..], &[7]].concat()] {
+            assert!(matches!(PackedGrasp::from_bytes(bad), Err(PackError::Corrupt(_))));
+        }
     }
 }

@@ -1,5 +1,5 @@
 //! The JSON of a packed record, written by hand: the bytes serde_json writes for the
-//! [`GraspRecord`](dexgrasp_format::GraspRecord) it packs (same fields, order and skip rules;
+//! [`GraspRecord`](crate::GraspRecord) it packs (same fields, order and skip rules;
 //! floats formatted by the same `zmij` shortest round-trip algorithm serde_json uses, `null` for
 //! non-finite ones as serde_json writes them; strings escaped by serde_json itself). Field and
 //! dictionary names are written as literals: they need no escaping
@@ -10,10 +10,10 @@
 //! which ~4.5 µs is formatting its ~100 floats (the same host formats 100 such floats in
 //! 4.1–4.4 µs in that period).
 
-use dexgrasp_format::{GravityResult, ObjectTransform, Wrist};
+use crate::{GravityResult, ObjectTransform, Wrist};
 
+use super::PackError;
 use super::{PackedMap, PackedRecord, PackedValidation, DIRECTIONS, ENERGY_TERMS, JOINTS};
-use crate::StoreError;
 
 /// A value of a packed map.
 pub(super) trait MapValue: Copy {
@@ -82,12 +82,12 @@ impl<'o> Json<'o> {
     }
 
     /// A string, escaped by serde_json.
-    fn str(&mut self, value: &str) -> Result<(), StoreError> {
+    fn str(&mut self, value: &str) -> Result<(), PackError> {
         serde_json::to_writer(&mut *self.out, value)
-            .map_err(|e| StoreError::Corrupt(format!("packed grasp string as JSON: {e}")))
+            .map_err(|e| PackError::Corrupt(format!("packed grasp string as JSON: {e}")))
     }
 
-    fn strs(&mut self, values: &[&str]) -> Result<(), StoreError> {
+    fn strs(&mut self, values: &[&str]) -> Result<(), PackError> {
         self.raw(b"[");
         for (i, v) in values.iter().enumerate() {
             if i > 0 {
@@ -104,7 +104,7 @@ impl<'o> Json<'o> {
         &mut self,
         map: &PackedMap<'_, V>,
         dictionary: &[&str],
-    ) -> Result<(), StoreError> {
+    ) -> Result<(), PackError> {
         self.raw(b"{");
         let mut values = map.values.iter();
         let mut other = map.other.iter().peekable();
@@ -124,7 +124,7 @@ impl<'o> Json<'o> {
             self.raw(name.as_bytes());
             self.raw(b"\":");
             let value = values.next().ok_or_else(|| {
-                StoreError::Corrupt("packed grasp map: fewer values than keys".into())
+                PackError::Corrupt("packed grasp map: fewer values than keys".into())
             })?;
             value.write(self);
         }
@@ -160,7 +160,7 @@ impl<'o> Json<'o> {
         self.raw(b"}");
     }
 
-    pub(super) fn record(&mut self, r: &PackedRecord<'_>) -> Result<(), StoreError> {
+    pub(super) fn record(&mut self, r: &PackedRecord<'_>) -> Result<(), PackError> {
         self.raw(b"{\"schema\":");
         self.u64(u64::from(r.schema));
         self.raw(b",\"object\":");
@@ -200,7 +200,7 @@ impl<'o> Json<'o> {
         Ok(())
     }
 
-    fn validation(&mut self, v: &PackedValidation<'_>) -> Result<(), StoreError> {
+    fn validation(&mut self, v: &PackedValidation<'_>) -> Result<(), PackError> {
         self.raw(b"{\"valid\":");
         self.bool(v.valid);
         self.raw(b",\"reasons\":");
