@@ -291,6 +291,28 @@ mod tests {
     }
 
     #[test]
+    fn grasps_for_another_part_or_from_a_kind_without_grasps_are_a_malformed_output() {
+        let job = input();
+        let out = run(&job, &ArtifactSet::new()).unwrap();
+        let payload = serde_json::to_value(&job).unwrap();
+        let expand = |kind, records: &[GraspRecord]| {
+            crate::expand(kind, &payload, &out.result, crate::pack_grasps(records).unwrap())
+        };
+        assert_eq!(expand(JobKind::Echo, &out.grasps).unwrap().grasps.len(), 3);
+        let mut other = out.grasps.clone();
+        other[1].part = "body".into();
+        let err = expand(JobKind::Echo, &other).unwrap_err();
+        assert!(!err.retryable && err.message.contains("part `body`"), "{err:?}");
+        other[1].part = job.part.clone();
+        other[2].style = "pinch".into();
+        assert!(expand(JobKind::Echo, &other).unwrap_err().message.contains("style `pinch`"));
+        for kind in [JobKind::PrepareObject, JobKind::SynthesizePart] {
+            let err = expand(kind, &out.grasps).unwrap_err();
+            assert!(err.message.contains("3 grasps from a kind that makes none"), "{err:?}");
+        }
+    }
+
+    #[test]
     fn failure_is_reported_with_its_retryability() {
         let job = EchoInput {
             fail: Some(EchoFailure { message: "boom".into(), retryable: false }),

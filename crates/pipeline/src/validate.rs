@@ -168,3 +168,54 @@ pub(crate) fn expand(
     }];
     Ok(Effects { summary, grasps, yields, follow_ups: Vec::new(), object: None })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input() -> ValidateInput {
+        ValidateInput {
+            object_id: Uuid::nil(),
+            prepared: "p".into(),
+            candidates: "c".into(),
+            part: "handle".into(),
+            style: "wrap".into(),
+            first_index: 0,
+            count: 3,
+            seed: 1,
+            config: PipelineConfig::default(),
+        }
+    }
+
+    fn packed(part: &str, style: &str, indices: std::ops::Range<u64>) -> Vec<PackedGrasp> {
+        let records: Vec<GraspRecord> = indices
+            .map(|index| {
+                serde_json::from_value(json!({
+                    "schema": 1, "hand": "shadow_right", "part": part, "style": style,
+                    "seed": 1, "index": index,
+                    "wrist": {"translation": [0.0, 0.0, 0.1], "quat_wxyz": [1.0, 0.0, 0.0, 0.0]},
+                    "joints": {"rh_FFJ1": 0.1}
+                }))
+                .unwrap()
+            })
+            .collect();
+        crate::pack_grasps(&records).unwrap()
+    }
+
+    #[test]
+    fn the_grasps_must_be_the_valid_count_and_of_the_jobs_part_and_style() {
+        let output = || ValidateOutput { candidates: 3, valid: 2, rejections: BTreeMap::new() };
+        let effects = expand(&input(), output(), packed("handle", "wrap", 0..2)).unwrap();
+        assert_eq!(effects.grasps.len(), 2);
+        assert_eq!((effects.yields[0].candidates, effects.yields[0].valid), (3, 2));
+        for (grasps, says) in [
+            (packed("handle", "wrap", 0..1), "2 valid of 3 candidates but 1 grasps"),
+            (packed("handle", "wrap", 0..3), "2 valid of 3 candidates but 3 grasps"),
+            (packed("body", "wrap", 0..2), "part `body`"),
+            (packed("handle", "pinch", 0..2), "style `pinch`"),
+        ] {
+            let err = expand(&input(), output(), grasps).unwrap_err();
+            assert!(!err.retryable && err.message.contains(says), "{err:?}");
+        }
+    }
+}
