@@ -21,6 +21,7 @@ use dexgrasp_store::{
     Sha256Digest,
 };
 use futures::Stream;
+use rayon::prelude::*;
 use tonic::{Request, Response, Status};
 use tracing::{debug, info, warn};
 
@@ -39,6 +40,41 @@ impl WorkerGrpc {
     /// The service over `state`.
     pub fn new(state: AppState) -> Self {
         Self { state }
+    }
+}
+
+/// The completion a worker reported, checked: `Err(Status)` when the request itself is at fault
+/// (artifact bytes that do not match their digest, a result that is not JSON, a grasp that is
+/// not a packed record), `Ok(Err(message))` when the output does not fit the job (recorded as a
+/// failed attempt).
+fn check_completion(
+    kind: &str,
+    payload: &serde_json::Value,
+    result: Vec<u8>,
+    grasps: Vec<Vec<u8>>,
+    artifacts: Vec<dexgrasp_proto::v1::ArtifactUpload>,
+) -> Result<Result<dexgrasp_store::Completion, String>, Status> {
+    let artifacts =
+        completion::artifacts(artifacts).map_err(|e| Status::invalid_argument(e.to_string()))?;
+    // Text that is not JSON at all is the request's fault; JSON that is not the kind's output is
+    // a failed attempt. Checking the syntax first (nothing is built) keeps the two apart while
+    // the output is parsed straight from the bytes.
+    serde_json::from_slice::<serde::de::IgnoredAny>(&result)
+        .map_err(|e| Status::invalid_argument(format!("result is not JSON: {e}")))?;
+    // So are bytes that are not a packed grasp record (reading one checks it and its keys
+    // without building the record: ~1.5 µs for a whole validated record).
+    let grasps = grasps
+        .into_par_iter()
+        .enumerate()
+        .map(|(at, bytes)| {
+            PackedGrasp::from_bytes(bytes)
+                .map_err(|e| Status::invalid_argument(format!("grasp {at}: {e}")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    match completion::completion_of(kind, payload, result.as_slice(), grasps, artifacts) {
+        Ok(c) => Ok(Ok(c)),
+        Err(CompletionError::BadResult(message)) => Ok(Err(message)),
+        Err(e) => Err(Status::invalid_argument(e.to_string())),
     }
 }
 
@@ -170,33 +206,19 @@ impl WorkerService for WorkerGrpc {
                 Leased { kind: job.kind, payload: Arc::new(job.payload) }
             }
         };
-        let artifacts = completion::artifacts(request.artifacts)
-            .map_err(|e| Status::invalid_argument(e.to_string()))?;
-        // Text that is not JSON at all is the request's fault; JSON that is not the kind's
-        // output is recorded as a failed attempt below. Checking the syntax first (nothing is
-        // built) keeps the two apart while the output is parsed straight from the bytes.
-        serde_json::from_slice::<serde::de::IgnoredAny>(&request.result)
-            .map_err(|e| Status::invalid_argument(format!("result is not JSON: {e}")))?;
-        // So are bytes that are not a packed grasp record (reading one checks it and its keys,
-        // ~1 µs for a whole validated record, without building the record).
-        let grasps = request
-            .grasps
-            .into_iter()
-            .enumerate()
-            .map(|(at, bytes)| {
-                PackedGrasp::from_bytes(bytes)
-                    .map_err(|e| Status::invalid_argument(format!("grasp {at}: {e}")))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let completion = match completion::completion_of(
-            &job.kind,
-            &job.payload,
-            request.result.as_slice(),
-            grasps,
-            artifacts,
-        ) {
+        // Checking a completion is milliseconds of CPU (5 000 packed grasps: ~6–10 ms; the
+        // digests of megabytes of artifacts), so it runs on a blocking thread, the grasps spread
+        // over the cores, while the runtime goes on serving leases and heartbeats.
+        let duration_ms = request.duration_ms;
+        let (kind, payload) = (job.kind.clone(), job.payload.clone());
+        let checked = tokio::task::spawn_blocking(move || {
+            check_completion(&kind, &payload, request.result, request.grasps, request.artifacts)
+        })
+        .await
+        .map_err(|e| Status::internal(format!("checking the completion failed: {e}")))??;
+        let completion = match checked {
             Ok(c) => c,
-            Err(CompletionError::BadResult(message)) => {
+            Err(message) => {
                 // The worker ran the job but its output does not fit: record it as a failure so
                 // that the job is retried (another worker may run a matching pipeline version).
                 warn!(job = lease.job_id, %message, "completion with an unusable result; failing the attempt");
@@ -205,7 +227,6 @@ impl WorkerService for WorkerGrpc {
                 self.state.store.fail(lease, failure).await.map_err(|e| store_status(&e))?;
                 return Err(Status::invalid_argument(message));
             }
-            Err(e) => return Err(Status::invalid_argument(e.to_string())),
         };
         let started = Instant::now();
         let outcome =
@@ -220,7 +241,7 @@ impl WorkerService for WorkerGrpc {
                 metrics
                     .job_duration
                     .with_label_values(&[job.kind.as_str()])
-                    .observe(request.duration_ms as f64 / 1000.0);
+                    .observe(duration_ms as f64 / 1000.0);
                 metrics.jobs_completed.with_label_values(&[job.kind.as_str()]).inc();
                 metrics.grasps_stored.inc_by(grasps_inserted);
                 debug!(job = lease.job_id, kind = %job.kind, grasps_inserted, jobs_created, "completed");
