@@ -1,6 +1,9 @@
-//! Cost per grasp record of the packed form (`dexgrasp_store::packed`), no database needed:
+//! Cost per grasp record of the packed form (`dexgrasp_format::packed`), no database needed:
 //!
-//! - `pack`: what ingestion does to each record;
+//! - `pack`: what a worker does to each record it sends;
+//! - `from_packed`: what the coordinator does to each packed record it receives (checks the
+//!   bytes as strictly as reading them back, and reads the column values out:
+//!   `PackedGrasp::from_bytes`, copying the bytes from a buffer as the gRPC decoder does);
 //! - `write_json`: what each served record costs (decode + serde_json);
 //! - `serde_json`: the record's JSON serialisation alone, for comparison (ingestion's per-record
 //!   cost when records were stored as text);
@@ -15,7 +18,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use dexgrasp_store::packed;
+use dexgrasp_format::packed;
 use dexgrasp_store::test_suite::fixtures;
 
 fn records(c: &mut Criterion) {
@@ -26,6 +29,9 @@ fn records(c: &mut Criterion) {
     let mut group = c.benchmark_group("record");
     group.throughput(Throughput::Elements(1));
     group.bench_function("pack", |b| b.iter(|| packed::pack(black_box(&record)).unwrap()));
+    group.bench_function("from_packed", |b| {
+        b.iter(|| packed::PackedGrasp::from_bytes(black_box(&bytes).clone()).unwrap())
+    });
     let mut out = Vec::with_capacity(4096);
     group.bench_function("write_json", |b| {
         b.iter(|| {
