@@ -335,28 +335,17 @@ async fn report_completion(
     duration_ms: u64,
     lost: &AtomicBool,
 ) {
-    let result = match serde_json::to_vec(&output.result) {
-        Ok(r) => r,
-        Err(e) => {
-            return report_failure(
-                ctx,
-                key,
-                JobError::permanent(format!("output does not serialise: {e}")),
-                lost,
-            )
-            .await
-        }
-    };
-    let grasps = match output.grasps.iter().map(packed::pack).collect::<Result<Vec<_>, _>>() {
-        Ok(g) => g,
-        Err(e) => {
-            return report_failure(
-                ctx,
-                key,
-                JobError::permanent(format!("a grasp record cannot be packed: {e}")),
-                lost,
-            )
-            .await
+    // The output as the coordinator takes it: its JSON, and its grasps packed.
+    let encoded = serde_json::to_vec(&output.result)
+        .map_err(|e| format!("output does not serialise: {e}"))
+        .and_then(|result| {
+            let grasps = output.grasps.iter().map(packed::pack).collect::<Result<Vec<_>, _>>();
+            Ok((result, grasps.map_err(|e| format!("a grasp record cannot be packed: {e}"))?))
+        });
+    let (result, grasps) = match encoded {
+        Ok(encoded) => encoded,
+        Err(message) => {
+            return report_failure(ctx, key, JobError::permanent(message), lost).await;
         }
     };
     let request = CompleteRequest {
