@@ -18,6 +18,11 @@ services:
   postgres:
     image: postgres:15-bookworm
     restart: unless-stopped
+    # WAL buffers of 64 MB instead of the 4 MB PostgreSQL derives from its default shared_buffers:
+    # a completion of 5 000 validated grasps writes ~7 MB of WAL, which then no longer has to be
+    # written out by the completing backend itself halfway (grasp ingestion over gRPC ~1.3 times
+    # faster on a 2-core host; docs/operations.md).
+    command: ["postgres", "-c", "wal_buffers=64MB"]
     environment:
       POSTGRES_USER: dexgrasp
       POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD in .env (see .env.example)}

@@ -5,7 +5,9 @@
 # Managed PostgreSQL (RDS, Cloud SQL, Azure Database, …): point DEXGRASP_DATABASE_URL at it, e.g.
 #   postgres://dexgrasp:PASSWORD@db.example.internal:5432/dexgrasp?sslmode=require
 # PostgreSQL 15 or newer; the role needs CREATE on its database because the coordinator applies
-# migrations at start. See docs/operations.md.
+# migrations at start. Set `wal_buffers` to 64MB in the service's parameters (parameter group,
+# database flags): grasp ingestion is ~1.3 times faster than with the 4 MB a small
+# shared_buffers implies. See docs/operations.md.
 apiVersion: v1
 kind: Secret
 metadata:

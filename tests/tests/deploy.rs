@@ -120,6 +120,8 @@ fn compose_services_images_ports_health_and_dependencies() {
     let named = volumes[0].as_str().and_then(|v| v.split(':').next()).expect("named volume");
     assert!(compose["volumes"][named].is_mapping() || compose["volumes"][named].is_null());
     assert!(compose["volumes"].get(named).is_some(), "volume `{named}` declared");
+    let command = format!("{:?}", postgres["command"]);
+    assert!(command.contains("wal_buffers=64MB"), "ingestion-sized WAL buffers, got {command}");
     let pg_check = format!("{:?}", postgres["healthcheck"]["test"]);
     assert!(pg_check.contains("pg_isready"), "postgres health check uses pg_isready");
 

@@ -115,7 +115,8 @@ impl Drop for TestDatabase {
 
 /// What the store and coordinator benchmarks start from: a two-worker tokio runtime (this
 /// machine's two cores), a fresh test database whose pool holds `max_connections`, and a
-/// [`PgStore`] on it with the default settings. Panics with a hint when the server is down.
+/// [`PgStore`] on it with the default settings; prints the server settings ingestion depends on
+/// (version, `shared_buffers`, `wal_buffers`). Panics with a hint when the server is down.
 pub fn bench_store(max_connections: u32) -> (tokio::runtime::Runtime, TestDatabase, Arc<PgStore>) {
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -126,6 +127,18 @@ pub fn bench_store(max_connections: u32) -> (tokio::runtime::Runtime, TestDataba
         .block_on(TestDatabase::create(max_connections))
         .expect("test database (hint: is PostgreSQL running?)");
     let store = Arc::new(PgStore::new(db.pool().clone(), PgStoreConfig::default()));
+    // The server settings the ingestion figures depend on most, printed with them.
+    let settings: Result<Vec<(String, String)>, _> = runtime.block_on(
+        sqlx::query_as(
+            "SELECT name, current_setting(name) FROM pg_settings \
+             WHERE name IN ('server_version', 'shared_buffers', 'wal_buffers') ORDER BY name",
+        )
+        .fetch_all(db.pool()),
+    );
+    if let Ok(settings) = settings {
+        let shown: Vec<String> = settings.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+        eprintln!("PostgreSQL: {}", shown.join(", "));
+    }
     (runtime, db, store)
 }
 
