@@ -254,22 +254,6 @@ fn owned(strings: &[&str]) -> Vec<String> {
 
 /// The packed bytes of `record` (see the module documentation).
 pub fn pack(record: &GraspRecord) -> Result<Vec<u8>, PackError> {
-    let mut out = Vec::with_capacity(1024);
-    pack_into(record, &mut out)?;
-    Ok(out)
-}
-
-/// Appends to a `Vec` (postcard's `to_extend` takes its writer by value).
-struct Appender<'v>(&'v mut Vec<u8>);
-
-impl Extend<u8> for Appender<'_> {
-    fn extend<I: IntoIterator<Item = u8>>(&mut self, bytes: I) {
-        self.0.extend(bytes);
-    }
-}
-
-/// [`pack`] appending the bytes to `out`; on an error `out` may hold part of them.
-pub fn pack_into(record: &GraspRecord, out: &mut Vec<u8>) -> Result<(), PackError> {
     // Destructured without `..`: a field added to the record must be added here too.
     let GraspRecord {
         schema,
@@ -331,9 +315,9 @@ pub fn pack_into(record: &GraspRecord, out: &mut Vec<u8>) -> Result<(), PackErro
         config_hash: PackedText::pack(config_hash),
         validation,
     };
+    let mut out = Vec::with_capacity(1024);
     out.push(LAYOUT);
-    postcard::to_extend(&packed, Appender(out))
-        .map(|_| ())
+    postcard::to_extend(&packed, out)
         .map_err(|e| PackError::Unpackable(format!("grasp record cannot be packed: {e}")))
 }
 

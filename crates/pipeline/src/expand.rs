@@ -142,10 +142,10 @@ pub(crate) fn grasps_of_part(
 }
 
 /// A job's output as it reaches [`expand`]: the JSON text a worker sent, or a `Value` (a local
-/// run). Parsing the text straight into the kind's output type costs half as much as parsing it
-/// into a `Value` first and the type from that (a whole validated grasp record: 14 µs against
-/// 28 µs, `cargo bench -p dexgrasp-store --bench packed`), and a `validate_part` output is
-/// thousands of them.
+/// run). The text is parsed straight into the kind's output type, at half the cost of a `Value`
+/// first and the type from that (`cargo bench -p dexgrasp-store --bench packed`: 13 µs against
+/// 29 µs for a grasp record's JSON); outputs are small now that their grasps travel packed
+/// beside them, but an output type needs no detour through a `Value` either.
 pub trait JobResult {
     /// The output as a `T`.
     fn parse_as<T: serde::de::DeserializeOwned>(&self) -> serde_json::Result<T>;

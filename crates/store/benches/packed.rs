@@ -4,12 +4,13 @@
 //! - `from_packed`: what the coordinator does to each packed record it receives (checks the
 //!   bytes as strictly as reading them back, and reads the column values out:
 //!   `PackedGrasp::from_bytes`, copying the bytes from a buffer as the gRPC decoder does);
-//! - `write_json`: what each served record costs (decode + serde_json);
-//! - `serde_json`: the record's JSON serialisation alone, for comparison (ingestion's per-record
-//!   cost when records were stored as text);
-//! - `from_json`: parsing the record from that JSON;
-//! - `from_json_value`: parsing it into a `serde_json::Value` and the record from that, what the
-//!   coordinator did to every grasp of a completion before it parsed outputs from their text;
+//! - `write_json`: what each served record costs, and each record stored as text (the JSON
+//!   written straight from the packed bytes);
+//! - `serde_json`: the record's JSON serialisation by serde_json, for comparison;
+//! - `from_json`: parsing the record from that JSON, what the coordinator did to every grasp of
+//!   a completion before grasps travelled packed;
+//! - `from_json_value`: parsing it into a `serde_json::Value` and the record from that, what it
+//!   did before it parsed outputs from their text;
 //! - `check_json`: the syntax check the coordinator makes of a completion's output before
 //!   parsing it (`IgnoredAny`: nothing is built).
 //!

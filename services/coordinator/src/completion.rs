@@ -10,7 +10,7 @@ use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_pipeline::{Effects, JobKind, JobResult};
 use dexgrasp_proto::v1::ArtifactUpload;
 use dexgrasp_store::{
-    Completion, JobInfo, NewArtifact, NewJob, NewPart, ObjectPrepared, PartYield, Sha256Digest,
+    Completion, NewArtifact, NewJob, NewPart, ObjectPrepared, PartYield, Sha256Digest,
 };
 
 /// Why a report cannot be turned into a completion.
@@ -52,17 +52,6 @@ fn media_type(kind: &str) -> String {
     } else {
         format!("application/vnd.dexgrasp.{kind}")
     }
-}
-
-/// The completion of `job` whose worker reported `result` and `grasps` and uploaded
-/// `artifacts`.
-pub fn completion<R: JobResult + ?Sized>(
-    job: &JobInfo,
-    result: &R,
-    grasps: Vec<PackedGrasp>,
-    artifacts: Vec<NewArtifact>,
-) -> Result<Completion, CompletionError> {
-    completion_of(&job.kind, &job.payload, result, grasps, artifacts)
 }
 
 /// The completion of a job of `kind` with input `payload` whose worker reported `result` and

@@ -97,7 +97,6 @@ impl PgStore {
             record_prepared(&mut tx, object_id, prepared).await?;
         }
         let mut grasps_inserted = 0;
-        let grasps_sent = completion.grasps.len() as u64;
         if !completion.grasps.is_empty() {
             let object_id = require_object(object_id, lease, "grasps")?;
             grasps_inserted = insert_grasps(
@@ -125,7 +124,7 @@ impl PgStore {
         tx.commit().await?;
         let outcome = CompleteOutcome::Completed {
             grasps_inserted,
-            grasps_existing: grasps_sent - grasps_inserted,
+            grasps_existing: completion.grasps.len() as u64 - grasps_inserted,
             jobs_created,
             jobs_existing: completion.follow_ups.len() as u64 - jobs_created,
         };
