@@ -301,6 +301,20 @@ pub struct InitConfig {
     /// the handle 157 → 20; −0.25 kept 34. The other rows of `docs/validation.md`'s table do
     /// not change beyond the pan handle's and mug handle's (still no valid grasp either way).
     pub away_from_other_parts_cos: f64,
+    /// Grasp points must lie at least this far (metres) from every other part's surface
+    /// (exact distance to each part's triangles), so that the hand placed on one does not start
+    /// over another part: the palm is 8–9 cm wide, and on the hammer the wraps whose palm ended
+    /// at the head's end of the handle (103–170 mm along it; the valid ones −108 to 79 mm)
+    /// touched the head (31 of 96) and were rejected for part alignment. 3 cm; 0 turns the rule
+    /// off; when no grasp point passes (a part lying against another everywhere), the rule is
+    /// dropped. An addition to the paper. On 288 default candidates (`cargo run -p
+    /// dexgrasp-synth --example tune -- OBJECT PART wrap 288
+    /// '{"init":{"other_part_clearance":0}}'` for off), off → 3 cm: hammer handle wrap 94 → 112
+    /// valid (part-alignment rejections 73 → 17), mug body wrap 134 → 137 (mean penetration
+    /// 0.81 → 1.03 mm). On 96: off kept 32 hammer wraps, 2 cm 44, 3 cm 47, 4 cm 30, 5 cm 42;
+    /// hammer handle pinches 9 off, 15, 13 and 14 at 2, 3 and 4 cm; the bottle's rows do not
+    /// change (`docs/validation.md`, "Current results").
+    pub other_part_clearance: f64,
 }
 
 impl Default for InitConfig {
@@ -319,6 +333,7 @@ impl Default for InitConfig {
             joints: std::collections::BTreeMap::new(),
             pad_thickness: 0.04,
             away_from_other_parts_cos: 0.0,
+            other_part_clearance: 0.03,
         }
     }
 }
@@ -411,6 +426,12 @@ impl SynthConfig {
             return Err(SynthError::InvalidConfig(format!(
                 "init.away_from_other_parts_cos = {} must be ≥ −1 (1 or more turns the rule off)",
                 i.away_from_other_parts_cos
+            )));
+        }
+        if !(i.other_part_clearance.is_finite() && i.other_part_clearance >= 0.0) {
+            return Err(SynthError::InvalidConfig(format!(
+                "init.other_part_clearance = {} must be a finite distance ≥ 0 (0 turns it off)",
+                i.other_part_clearance
             )));
         }
         if !(e.barrier_threshold.is_finite() && e.barrier_threshold > 0.0) {
@@ -524,6 +545,13 @@ mod tests {
         }
         let mut off = SynthConfig::default();
         off.init.away_from_other_parts_cos = 1.0;
+        assert!(off.validate().is_ok());
+        for clearance in [f64::NAN, -0.01, f64::INFINITY] {
+            let mut bad = SynthConfig::default();
+            bad.init.other_part_clearance = clearance;
+            assert!(bad.validate().is_err(), "other_part_clearance {clearance}");
+        }
+        off.init.other_part_clearance = 0.0;
         assert!(off.validate().is_ok());
         // A back-off of zero-length steps, or of more steps than the cap, would never end.
         for (max, step) in [(0.1, 0.0), (0.1, f64::NAN), (1e9, 1e-9), (f64::INFINITY, 0.002)] {

@@ -14,9 +14,11 @@
 //!   axis) along `±p̂` (sign at random: both hand orientations around a shaft are valid).
 //!
 //! Open choices, documented here and in [`InitConfig`]: the grasp point is drawn uniformly from
-//! the part's surface samples that pass the normal test (all of the part's samples when none
-//! does); the hand is placed by one of two anchors ([`Anchor`], chosen by the part's width
-//! along the grasp point's normal against [`InitConfig::pad_thickness`]): on thin parts the palm
+//! the part's surface samples that pass the normal test, face away from the parts beside it and
+//! lie `other_part_clearance` from every other part ([`grasp_point_candidates`], which drops
+//! these tests in turn while none passes); the hand is placed by one of two anchors
+//! ([`Anchor`], chosen by the part's width along the grasp point's normal against
+//! [`InitConfig::pad_thickness`]): on thin parts the palm
 //! contact point `retreat ∈ U[retreat_min, retreat_max]` from the grasp point along its normal,
 //! plus, for styles whose fingertips reach further in front of the palm than that, the canonical
 //! fingertips' depth; on thick parts the centroid of the canonical fingertip pads on the grasp
@@ -28,7 +30,7 @@
 //! hand starts clear of the object ([`back_off`], an addition to the paper).
 
 use dexgrasp_hand::{Finger, HandModel, HandPose, Kinematics, Style};
-use dexgrasp_mesh::{Part, PartCategory};
+use dexgrasp_mesh::{Part, PartCategory, PreparedObject};
 use nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
 };
@@ -184,13 +186,17 @@ pub fn other_part_directions(
 pub const AXIS_OFFSET_MIN: f64 = 0.01;
 
 /// The grasp points a part offers its category, facing away from the other parts (`away`,
-/// from [`other_part_directions`], within `config.away_from_other_parts_cos`): indices into
-/// `samples` (point, outward normal). When none passes both, those the category allows; when
-/// none passes that either, all.
+/// from [`other_part_directions`], within `config.away_from_other_parts_cos`) and clear of them
+/// (`clear[i]`: sample `i` lies at least `config.other_part_clearance` from every other part;
+/// samples past the end of `clear` count as clear):
+/// indices into `samples` (point, outward normal). When none passes all three, those that pass
+/// the first two; when none passes those, those the category allows; when none passes that
+/// either, all.
 pub fn grasp_point_candidates(
     part: &Part,
     samples: &[(Point3<f64>, Vector3<f64>)],
     away: &[Vector3<f64>],
+    clear: &[bool],
     config: &InitConfig,
 ) -> Vec<usize> {
     let p = part.principal_direction;
@@ -206,6 +212,11 @@ pub fn grasp_point_candidates(
         (0..samples.len()).filter(|&i| keep(&samples[i].1)).collect()
     };
     let both = indices(&|n| category(n) && facing_away(n));
+    let all_three: Vec<usize> =
+        both.iter().copied().filter(|&i| clear.get(i).copied().unwrap_or(true)).collect();
+    if !all_three.is_empty() {
+        return all_three;
+    }
     if !both.is_empty() {
         return both;
     }
@@ -215,6 +226,29 @@ pub fn grasp_point_candidates(
     } else {
         allowed
     }
+}
+
+/// For each of `samples` (points of `part` of `object`), whether it lies at least `clearance`
+/// (metres) from every other part's surface. All true when `clearance` is 0 or the object has
+/// one part.
+pub fn clear_of_other_parts(
+    object: &PreparedObject,
+    part: usize,
+    samples: &[(Point3<f64>, Vector3<f64>)],
+    clearance: f64,
+) -> Vec<bool> {
+    let others: Vec<usize> = (0..object.parts.len()).filter(|&q| q != part).collect();
+    if clearance <= 0.0 || others.is_empty() {
+        return vec![true; samples.len()];
+    }
+    samples
+        .iter()
+        .map(|(p, _)| {
+            others
+                .iter()
+                .all(|&q| object.closest_point_on_part(p, q).signed_distance.abs() >= clearance)
+        })
+        .collect()
 }
 
 /// Any unit vector perpendicular to `v`.
@@ -380,7 +414,7 @@ mod tests {
 
         let samples = ring();
         let config = InitConfig::default();
-        let kept = grasp_point_candidates(&part, &samples, &away, &config);
+        let kept = grasp_point_candidates(&part, &samples, &away, &[], &config);
         // cos ≤ 0: the half of the ring facing −y (θ = 105° … 255°).
         assert_eq!(kept, vec![3, 4, 5, 6, 7, 8], "{kept:?}");
         for &i in &kept {
@@ -388,15 +422,39 @@ mod tests {
         }
         // cos ≤ −0.6: within 53° of −y (θ = 135° … 225°).
         let stricter = InitConfig { away_from_other_parts_cos: -0.6, ..config.clone() };
-        assert_eq!(grasp_point_candidates(&part, &samples, &away, &stricter), vec![4, 5, 6, 7]);
+        assert_eq!(
+            grasp_point_candidates(&part, &samples, &away, &[], &stricter),
+            vec![4, 5, 6, 7]
+        );
         // Off, or with no part beside it: the whole ring.
         let off = InitConfig { away_from_other_parts_cos: 1.0, ..config.clone() };
-        assert_eq!(grasp_point_candidates(&part, &samples, &away, &off).len(), 12);
-        assert_eq!(grasp_point_candidates(&part, &samples, &[], &config).len(), 12);
+        assert_eq!(grasp_point_candidates(&part, &samples, &away, &[], &off).len(), 12);
+        assert_eq!(grasp_point_candidates(&part, &samples, &[], &[], &config).len(), 12);
         // Parts on both sides leave no grasp point facing away from both: all are kept.
         let both = [Vector3::y(), -Vector3::y()];
         let strict = InitConfig { away_from_other_parts_cos: -0.1, ..config };
-        assert_eq!(grasp_point_candidates(&part, &samples, &both, &strict).len(), 12);
+        assert_eq!(grasp_point_candidates(&part, &samples, &both, &[], &strict).len(), 12);
+    }
+
+    #[test]
+    fn grasp_points_clear_of_other_parts_are_kept_unless_none_is() {
+        let part = shaft();
+        let samples = ring();
+        let away = [Vector3::y()];
+        let config = InitConfig::default();
+        // Facing away from +y keeps samples 3..=8; of those only 4 and 7 are clear.
+        let mut clear = vec![false; samples.len()];
+        clear[4] = true;
+        clear[7] = true;
+        clear[0] = true; // clear, but facing the other part
+        assert_eq!(grasp_point_candidates(&part, &samples, &away, &clear, &config), vec![4, 7]);
+        // None of the facing-away samples is clear: the clearance rule gives way.
+        let mut only_facing = vec![false; samples.len()];
+        only_facing[0] = true;
+        assert_eq!(
+            grasp_point_candidates(&part, &samples, &away, &only_facing, &config),
+            vec![3, 4, 5, 6, 7, 8]
+        );
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! A quick quality check of candidates before physical validation (issue 4's quality figure):
+//! A quick quality check of candidates before physical validation:
 //! every style fingertip within 5 mm of the target part's surface, no collision sphere deeper
 //! than 5 mm into the object, and no other part touched.
 //!

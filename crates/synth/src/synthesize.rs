@@ -12,8 +12,8 @@ use serde::{Deserialize, Serialize};
 use crate::config::{EnergyConfig, SynthConfig};
 use crate::energy::barrier::BarrierField;
 use crate::init::{
-    back_off, grasp_point_candidates, initial_pose, other_part_directions, width_along, Anchor,
-    PalmFrame,
+    back_off, clear_of_other_parts, grasp_point_candidates, initial_pose, other_part_directions,
+    width_along, Anchor, PalmFrame,
 };
 use crate::optim::{minimise, PoseState};
 use crate::problem::{EnergyTerms, GraspProblem, TargetDistance};
@@ -94,7 +94,8 @@ impl<'a> SynthSetup<'a> {
         let centroids =
             sums.into_iter().filter(|(_, n)| *n > 0).map(|(sum, n)| Point3::from(sum / n as f64));
         let away = other_part_directions(target, centroids);
-        let chosen = grasp_point_candidates(target, &samples, &away, &config.init);
+        let clear = clear_of_other_parts(object, part, &samples, config.init.other_part_clearance);
+        let chosen = grasp_point_candidates(target, &samples, &away, &clear, &config.init);
         let grasp_points = chosen.into_iter().map(|i| samples[i]).collect();
         let barrier = BarrierField::new(&outside, config.energy.barrier_threshold);
         let frame = PalmFrame::new(hand, style);

@@ -192,3 +192,32 @@ fn mug_body_wraps_keep_off_the_handle_when_they_start_facing_away_from_it() {
         "{facing_away} of 32 touch the handle facing away, {anywhere} from anywhere"
     );
 }
+
+#[test]
+fn grasp_points_clear_of_other_parts_are_those_far_from_every_other_part() {
+    let mug = mug();
+    let body = mug.part_index("body").expect("the mug has a body");
+    let handle = mug.part_index("handle").expect("the mug has a handle");
+    let samples: Vec<_> = mug.samples_of_part(body).map(|s| (s.point, s.normal)).collect();
+    // Independent of the exact surface query: the distance to the handle's own surface samples,
+    // which is never below the distance to its surface and above it by at most their spacing.
+    let handle_points: Vec<_> = mug.samples_of_part(handle).map(|s| s.point).collect();
+    let to_handle = |p: &nalgebra::Point3<f64>| {
+        handle_points.iter().map(|q| (q - p).norm()).fold(f64::INFINITY, f64::min)
+    };
+    let clearance = 0.03;
+    let clear = dexgrasp_synth::init::clear_of_other_parts(mug, body, &samples, clearance);
+    assert_eq!(clear.len(), samples.len());
+    let kept = clear.iter().filter(|&&c| c).count();
+    assert!(kept > 0 && kept < samples.len(), "{kept} of {} kept", samples.len());
+    for ((point, _), &is_clear) in samples.iter().zip(&clear) {
+        let d = to_handle(point);
+        if is_clear {
+            assert!(d >= clearance, "a kept grasp point lies {d} m from the handle's samples");
+        } else {
+            assert!(d < clearance + 0.015, "a dropped grasp point lies {d} m from the handle");
+        }
+    }
+    let off = dexgrasp_synth::init::clear_of_other_parts(mug, body, &samples, 0.0);
+    assert!(off.iter().all(|&c| c), "clearance 0 keeps every grasp point");
+}

@@ -173,9 +173,12 @@ fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
 /// joint and contact impulses have not converged at that budget, so the fingers press less than
 /// their servos ask and some grasps that hold are rejected, but every grasp it accepts is also
 /// accepted with four times the iterations (near convergence: `docs/validation.md`, "Solver
-/// budget"). Measured on 96 default hammer-handle wraps: 32 accepted at 8 substeps, 40 at 48,
-/// none accepted at 8 and rejected at 48 (with the links at 1000 kg/m³: 20, 35 at 32, 36 at 48
-/// and 96, and again none accepted at 8 and rejected with more iterations).
+/// budget"). Measured on 96 default hammer-handle wraps (`TUNE_CONTACTS=96 cargo run -p
+/// dexgrasp-synth --example tune -- hammer handle wrap 96`, and with
+/// `TUNE_VALIDATE='{"sim":{"solver_iterations":32}}'`): 47 accepted at 8 substeps, 55 at 32, none
+/// accepted at 8 and rejected at 32 (before grasp points kept clear of the head: 32, 40 at 48;
+/// with the links at 1000 kg/m³: 20, 35 at 32, 36 at 48 and 96, and again none accepted at 8
+/// and rejected with more iterations).
 #[test]
 fn the_default_solver_budget_accepts_only_grasps_a_converged_simulation_accepts() {
     let (hand, object, part) = example_part("hammer", examples::hammer(), "handle");
