@@ -65,12 +65,39 @@ pub struct Q1Config {
     pub friction: f64,
     /// Number of edges of the friction pyramid (DexGraspBench: 8).
     pub pyramid_edges: usize,
+    /// Which links give contacts.
+    pub links: Q1Links,
 }
 
 impl Default for Q1Config {
     fn default() -> Self {
-        Self { contact_distance_mm: 5.0, friction: 0.3, pyramid_edges: 8 }
+        Self {
+            contact_distance_mm: 5.0,
+            friction: 0.3,
+            pyramid_edges: 8,
+            links: Q1Links::Fingertips,
+        }
     }
+}
+
+/// The hand links whose contacts Q1 counts (each link within [`Q1Config::contact_distance_mm`]
+/// gives one contact, at the object point closest to it).
+///
+/// [`Q1Links::Fingertips`] (the default) is the fingertip definition the dataset's Q1 is
+/// specified with. It is 0 for most power grasps: on the bundled examples nearly every valid
+/// wrap and pinch holds the part between its fingertips *and* the palm or the phalanges (a
+/// bottle wrap's five fingertips all push the bottle towards the palm), so the fingertips
+/// alone are no force closure. [`Q1Links::All`] counts every link, palm and phalanges
+/// included, as DexGraspBench's evaluation does with the contacts of every hand body
+/// (`src/task/eval_func/base.py`, which averages each body's contact points where this takes
+/// the link's closest point); it ranks such grasps where the fingertip Q1 cannot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Q1Links {
+    /// The fingertip (distal) link of each digit.
+    Fingertips,
+    /// Every link of the hand, the palm included.
+    All,
 }
 
 /// How the pregrasp is made from the grasp.

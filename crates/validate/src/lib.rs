@@ -41,7 +41,7 @@ mod validator;
 pub use adapters::{validate_grasp, validate_records};
 pub use caption::{caption, english_list};
 pub use config::{
-    Articulation, PregraspConfig, PregraspMethod, Q1Config, SimConfig, ValidateConfig,
+    Articulation, PregraspConfig, PregraspMethod, Q1Config, Q1Links, SimConfig, ValidateConfig,
 };
 pub use error::ValidateError;
 pub use hand_spec::{Finger, HandSpec, JointSpec, LinkShape, LinkSpec};

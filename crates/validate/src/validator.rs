@@ -264,17 +264,19 @@ impl<'a> Validator<'a> {
         (touching >= 1, touching >= self.config.grasp_min_fingers)
     }
 
-    /// Q1 from one contact per fingertip link within the Q1 contact distance: the closest object
-    /// point, pushed along the inward surface normal.
+    /// Q1 from one contact per counted link (the fingertips, or every link:
+    /// [`crate::Q1Links`]) within the Q1 contact distance: the closest object point, pushed
+    /// along the inward surface normal.
     fn q1(&self, links: &[LinkProximity]) -> f64 {
         let threshold = self.config.q1.contact_distance_mm * 1e-3;
-        let contacts: Vec<WrenchContact> = self
-            .hand
-            .fingertips
-            .iter()
-            .flatten()
-            .filter_map(|&tip| {
-                let l = &links[tip];
+        let counted: Vec<usize> = match self.config.q1.links {
+            crate::Q1Links::Fingertips => self.hand.fingertips.iter().flatten().copied().collect(),
+            crate::Q1Links::All => (0..links.len()).collect(),
+        };
+        let contacts: Vec<WrenchContact> = counted
+            .into_iter()
+            .filter_map(|link| {
+                let l = &links[link];
                 (l.distance < threshold)
                     .then_some(l.contact)
                     .flatten()

@@ -4,7 +4,8 @@
 
 use dexgrasp_validate::fixtures::{gripper, holding_scene, GripperDims, SplitBox};
 use dexgrasp_validate::{
-    ValidateConfig, Validator, REASON_PART_ALIGNMENT, REASON_PENETRATION, REASON_SELF_PENETRATION,
+    Q1Links, ValidateConfig, Validator, REASON_PART_ALIGNMENT, REASON_PENETRATION,
+    REASON_SELF_PENETRATION,
 };
 use nalgebra::{Isometry3, Translation3};
 
@@ -68,6 +69,33 @@ fn a_touching_grasp_passes_every_check() {
             v.squeeze[name]
         );
     }
+}
+
+#[test]
+fn q1_over_every_link_counts_the_phalanges_the_fingertips_alone_miss() {
+    // At joints 0 both phalanges of each finger lie flat on their face: the fingertips give two
+    // opposing point contacts (no resistance to torque about the line joining them, Q1 = 0),
+    // every link gives two contacts per face at different heights, which with friction resist
+    // every wrench. The palm hangs 1 cm above the box, beyond the 5 mm contact distance.
+    let (object, palm) = scene();
+    let fingertips = Validator::new(&object, touching_gripper(), ValidateConfig::default())
+        .unwrap()
+        .validate(UPPER, &palm, &[0.0; 4]);
+    assert_eq!(fingertips.q1, 0.0);
+    let mut config = ValidateConfig::default();
+    config.q1.links = Q1Links::All;
+    let all = Validator::new(&object, touching_gripper(), config.clone())
+        .unwrap()
+        .validate(UPPER, &palm, &[0.0; 4]);
+    assert!(all.q1 > 0.01, "four pads with friction are force closure: Q1 = {}", all.q1);
+    // Only the metric changes.
+    assert_eq!((all.valid, &all.reasons), (fingertips.valid, &fingertips.reasons));
+    // Without friction the four pads push along ±x only: no force closure again.
+    config.q1.friction = 0.0;
+    let frictionless = Validator::new(&object, touching_gripper(), config)
+        .unwrap()
+        .validate(UPPER, &palm, &[0.0; 4]);
+    assert_eq!(frictionless.q1, 0.0);
 }
 
 #[test]
