@@ -750,3 +750,65 @@ async fn the_asynchronous_grasp_commit_stays_in_its_transaction() {
     drop((asynchronous, synchronous));
     db.drop_database().await.expect("drop");
 }
+
+/// A pooled connection that the server closed while it sat idle is not handed out again: the
+/// pool pings connections idle for [`dexgrasp_store::PING_IDLE_AFTER`] and replaces a dead one,
+/// so the next query succeeds on a new session. Connections in steady use are not pinged; a
+/// dead one among them fails its query as unavailable, and the pool replaces it.
+#[tokio::test]
+async fn a_connection_closed_while_idle_is_replaced_before_a_query_uses_it() {
+    let db = TestDatabase::create(2).await.expect("test database");
+    let pool = dexgrasp_store::connect_reads(db.url(), 1).await.expect("read pool");
+    let backend = |pool: sqlx::PgPool| async move {
+        sqlx::query_scalar::<_, i32>("SELECT pg_backend_pid()").fetch_one(&pool).await
+    };
+    let first = backend(pool.clone()).await.expect("first query");
+    let used = std::time::Instant::now();
+    terminate_session(db.pool(), first).await;
+
+    // Used again at once, the dead connection is not pinged: the query fails as a transient
+    // error and the pool drops the connection. (Unless the machine was so slow that the
+    // connection has been idle long enough to be pinged after all.)
+    let at_once = backend(pool.clone()).await.map_err(dexgrasp_store::StoreError::from);
+    if used.elapsed() < dexgrasp_store::PING_IDLE_AFTER {
+        assert!(
+            matches!(&at_once, Err(e) if e.is_transient()),
+            "a query on a connection closed by the server: {at_once:?}"
+        );
+    }
+    let second = backend(pool.clone()).await.expect("query on a replacement connection");
+    assert_ne!(second, first);
+
+    // Idle long enough, a dead connection is pinged and replaced before the query runs.
+    terminate_session(db.pool(), second).await;
+    tokio::time::sleep(dexgrasp_store::PING_IDLE_AFTER + std::time::Duration::from_millis(200))
+        .await;
+    let third = backend(pool.clone()).await.expect("query after the idle connection died");
+    assert_ne!(third, second);
+    pool.close().await;
+    db.drop_database().await.expect("drop test database");
+}
+
+/// Closes session `pid` from the server side, as a restart or an idle-connection reaper does,
+/// and waits until it is gone.
+async fn terminate_session(admin: &sqlx::PgPool, pid: i32) {
+    let sent: bool = sqlx::query_scalar("SELECT pg_terminate_backend($1)")
+        .bind(pid)
+        .fetch_one(admin)
+        .await
+        .expect("terminate");
+    assert!(sent, "no session {pid}");
+    for _ in 0..500 {
+        let alive: bool =
+            sqlx::query_scalar("SELECT EXISTS (SELECT 1 FROM pg_stat_activity WHERE pid = $1)")
+                .bind(pid)
+                .fetch_one(admin)
+                .await
+                .expect("pg_stat_activity");
+        if !alive {
+            return;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(2)).await;
+    }
+    panic!("session {pid} still alive a second after pg_terminate_backend");
+}

@@ -76,7 +76,9 @@ pub async fn list(
     };
     // Written as text straight from the result rows (packed records straight to JSON): no
     // record is built and serialised.
-    let mut body = String::with_capacity(16 * 1024);
+    // Sized for a page of candidate records (~0.45 kB of JSON each); pages of validated
+    // records (~3.2 kB) grow it.
+    let mut body = String::with_capacity(64 + limit as usize * 512);
     body.push_str("{\"items\":[");
     let page =
         read::grasp_page_json(&ctx.pool, &filter, after, limit, true, JsonLayout::Array, &mut body)
