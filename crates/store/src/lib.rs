@@ -128,7 +128,7 @@ async fn connect_with(
 /// one query that finds it broken, which the caller sees as a transient error (REST: 503 with
 /// `Retry-After`; gRPC: `UNAVAILABLE`, which workers retry), and the pool drops it. sqlx's
 /// default pings on every acquire (and it pings again on every release, which a pool cannot
-/// turn off): with the ping on acquire gone, `GET /v1/grasps` at 64 clients on a 2-core host went from
-/// 3 040–3 130 to 3 190–3 460 requests/s, p99 25.0–26.8 → 21.6–25.8 ms, in three alternated
-/// runs each (`tests/tests/api_load.rs`, 1 M small records).
+/// turn off): with the ping on acquire gone, `GET /v1/grasps` at 64 clients on a 2-core host
+/// went from 3 040–3 130 to 3 190–3 460 requests/s, p99 25.0–26.8 → 21.6–25.8 ms, in three
+/// alternated runs each (`tests/tests/api_load.rs`, 1 M small records).
 pub const PING_IDLE_AFTER: std::time::Duration = std::time::Duration::from_secs(1);
