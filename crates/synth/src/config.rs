@@ -47,14 +47,15 @@ pub struct EnergyConfig {
     pub pen_allowance_pinch: f64,
     /// `pen_allowance` for wraps whose initial pose puts the fingertip pads on the grasp point
     /// (parts at least `init.pad_thickness` wide: [`crate::init::Anchor::Pads`]), metres
-    /// (2.5 mm). Around a wide part the fingers lie along a gently curved surface and their
-    /// spheres' bulge past the exact links is what reaches into it: the valid grasps' exact
-    /// penetration stays well under the spheres'. On 96 default candidates each (`cargo run -p
-    /// dexgrasp-synth --example tune -- OBJECT PART wrap 96
-    /// '{"energy":{"pen_allowance_pads":0.002}}'` for the palm-anchored wraps' 2 mm), 2 → 2.5
-    /// mm: bottle body 42 → 53 valid (mean exact penetration 0.49 → 0.95 mm), mug body 12 → 38
-    /// (0.63 → 0.51 mm); 3 mm kept 63 and 37 at 1.50 and 0.94 mm. Thin handles keep 2 mm: at
-    /// 2.5 mm the hammer handle's wraps kept 21 instead of 20 at 1.91 instead of 1.37 mm.
+    /// (2 mm, the same as the palm-anchored wraps'). It was 2.5 mm while the initial poses
+    /// were looser: then 2 → 2.5 mm took the valid bottle-body wraps from 42 to 53 of 96. With
+    /// today's initial poses the extra depth buys no valid grasp and only adds penetration; on
+    /// 288 default candidates each (`cargo run -p dexgrasp-synth --example tune -- OBJECT body
+    /// wrap 288 '{"energy":{"pen_allowance_pads":0.0025}}'`), valid and mean exact penetration
+    /// of the valid ones at 2.5 / 2.25 / 2 / 1.5 / 1 / 0.5 mm: bottle body 209 (1.04 mm) / 211
+    /// (0.84) / 217 (0.60) / 211 (0.29) / 183 (0.05) / 149 (0.02), mug body 137 (1.03) / 138
+    /// (0.88) / 135 (0.64) / 137 (0.35) / 122 (0.13) / 63 (0.03). 2 mm sits in the middle of
+    /// the plateau, clear of the drop below 1.5 mm.
     pub pen_allowance_pads: f64,
     /// Weight of the self-penetration between non-adjacent links' spheres (per metre), for wrap
     /// grasps. 175 rather than 100: a wrap closes all five fingers around the part, and at 100
@@ -173,7 +174,7 @@ impl Default for EnergyConfig {
             w_pen: 300.0,
             pen_allowance: 0.002,
             pen_allowance_pinch: 0.001,
-            pen_allowance_pads: 0.0025,
+            pen_allowance_pads: 0.002,
             w_spen: 175.0,
             w_spen_pinch: 100.0,
             spen_allowance: 0.0,
