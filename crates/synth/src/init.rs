@@ -208,24 +208,18 @@ pub fn grasp_point_candidates(
         config.away_from_other_parts_cos >= 1.0
             || away.iter().all(|d| n.dot(d) <= config.away_from_other_parts_cos)
     };
-    let indices = |keep: &dyn Fn(&Vector3<f64>) -> bool| -> Vec<usize> {
-        (0..samples.len()).filter(|&i| keep(&samples[i].1)).collect()
-    };
-    let both = indices(&|n| category(n) && facing_away(n));
-    let all_three: Vec<usize> =
-        both.iter().copied().filter(|&i| clear.get(i).copied().unwrap_or(true)).collect();
-    if !all_three.is_empty() {
-        return all_three;
-    }
-    if !both.is_empty() {
-        return both;
-    }
-    let allowed = indices(&category);
-    if allowed.is_empty() {
-        (0..samples.len()).collect()
-    } else {
-        allowed
-    }
+    let is_clear = |i: usize| clear.get(i).copied().unwrap_or(true);
+    // The tests in the order they are dropped: the first tier some sample passes wins.
+    let tiers: [&dyn Fn(usize) -> bool; 3] = [
+        &|i| category(&samples[i].1) && facing_away(&samples[i].1) && is_clear(i),
+        &|i| category(&samples[i].1) && facing_away(&samples[i].1),
+        &|i| category(&samples[i].1),
+    ];
+    tiers
+        .iter()
+        .map(|keep| (0..samples.len()).filter(|&i| keep(i)).collect::<Vec<_>>())
+        .find(|kept| !kept.is_empty())
+        .unwrap_or_else(|| (0..samples.len()).collect())
 }
 
 /// For each of `samples` (points of `part` of `object`), whether it lies at least `clearance`
