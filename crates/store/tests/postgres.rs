@@ -764,6 +764,9 @@ async fn a_connection_closed_while_idle_is_replaced_before_a_query_uses_it() {
     };
     let first = backend(pool.clone()).await.expect("first query");
     let used = std::time::Instant::now();
+    // sqlx returns a connection to the pool in a task of its own, pinging it on the way; a
+    // session terminated before that ping would be dropped there, not handed out.
+    wait_until_idle(&pool).await;
     terminate_session(db.pool(), first).await;
 
     // Used again at once, the dead connection is not pinged: the query fails as a transient
@@ -780,6 +783,7 @@ async fn a_connection_closed_while_idle_is_replaced_before_a_query_uses_it() {
     assert_ne!(second, first);
 
     // Idle long enough, a dead connection is pinged and replaced before the query runs.
+    wait_until_idle(&pool).await;
     terminate_session(db.pool(), second).await;
     tokio::time::sleep(dexgrasp_store::PING_IDLE_AFTER + std::time::Duration::from_millis(200))
         .await;
@@ -787,6 +791,15 @@ async fn a_connection_closed_while_idle_is_replaced_before_a_query_uses_it() {
     assert_ne!(third, second);
     pool.close().await;
     db.drop_database().await.expect("drop test database");
+}
+
+/// Waits until the pool's one connection is back in it, idle.
+async fn wait_until_idle(pool: &sqlx::PgPool) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while pool.num_idle() == 0 {
+        assert!(std::time::Instant::now() < deadline, "the connection never came back idle");
+        tokio::time::sleep(std::time::Duration::from_millis(1)).await;
+    }
 }
 
 /// Closes session `pid` from the server side, as a restart or an idle-connection reaper does,
