@@ -13,7 +13,9 @@
 use crate::{GravityResult, ObjectTransform, Wrist};
 
 use super::PackError;
-use super::{PackedMap, PackedRecord, PackedValidation, DIRECTIONS, ENERGY_TERMS, JOINTS};
+use super::{
+    PackedMap, PackedRecord, PackedText, PackedValidation, DIRECTIONS, ENERGY_TERMS, JOINTS,
+};
 
 /// A value of a packed map.
 pub(super) trait MapValue: Copy {
@@ -187,10 +189,22 @@ impl<'o> Json<'o> {
             self.raw(b",\"energy\":");
             self.map(&r.energy, &ENERGY_TERMS)?;
         }
-        let hash = r.config_hash.text();
-        if !hash.is_empty() {
-            self.raw(b",\"config_hash\":");
-            self.str(&hash)?;
+        match &r.config_hash {
+            // Lowercase hex digits need no escaping: written straight into the output, with no
+            // string built for them (a tenth of a whole record's JSON time went to `hex::encode`).
+            PackedText::Hex(bytes) if !bytes.is_empty() => {
+                self.raw(b",\"config_hash\":\"");
+                let start = self.out.len();
+                self.out.resize(start + 2 * bytes.len(), 0);
+                hex::encode_to_slice(bytes, &mut self.out[start..])
+                    .map_err(|e| PackError::Corrupt(format!("packed grasp config_hash: {e}")))?;
+                self.raw(b"\"");
+            }
+            PackedText::Plain(text) if !text.is_empty() => {
+                self.raw(b",\"config_hash\":");
+                self.str(text)?;
+            }
+            _ => {}
         }
         if let Some(v) = &r.validation {
             self.raw(b",\"validation\":");
