@@ -203,7 +203,7 @@ async fn json_pages_equal_the_rows(db: &TestDatabase, stored: usize) {
                 let value: serde_json::Value = serde_json::from_str(json).expect("valid JSON");
                 assert!(value["id"].is_i64() && value["batch_id"].is_string(), "{json}");
             }
-            let mut array = String::from("[");
+            let mut array = b"[".to_vec();
             let page = read::grasp_page_json(
                 &reads,
                 &filter,
@@ -215,8 +215,9 @@ async fn json_pages_equal_the_rows(db: &TestDatabase, stored: usize) {
             )
             .await
             .expect("JSON page");
+            let array = String::from_utf8(array).expect("a page is UTF-8");
             assert_eq!(array, format!("[{}", expected.join(",")));
-            let mut lines = String::new();
+            let mut lines = Vec::new();
             let same = read::grasp_page_json(
                 &reads,
                 &filter,
@@ -228,6 +229,7 @@ async fn json_pages_equal_the_rows(db: &TestDatabase, stored: usize) {
             )
             .await
             .expect("JSON lines");
+            let lines = String::from_utf8(lines).expect("JSON lines are UTF-8");
             assert_eq!(lines, expected.iter().map(|e| format!("{e}\n")).collect::<String>());
             assert_eq!((page.count, page.last_id), (rows.len(), rows.last().map(|r| r.id)));
             assert_eq!(same, page);

@@ -4,7 +4,7 @@
 //! serde_json writes for it; rows stored before that migration hold the text itself, which is
 //! handed on unparsed. Pages and exports splice the grasp's keys into that text (see
 //! [`GraspRow::api_json`]), and [`grasp_page_json`] writes them straight from the result rows
-//! into the response text.
+//! into the response bytes, packed records' JSON included.
 
 use futures::TryStreamExt;
 use sqlx::postgres::PgArguments;
@@ -57,27 +57,89 @@ impl GraspRow {
     /// splicing text: the record JSON is not parsed.
     pub fn api_json(&self) -> String {
         let mut out = String::with_capacity(self.record_json.len() + 100);
-        write_api_json(&mut out, self.id, self.object_id, self.batch_id, &self.record_json);
+        write_api_keys(&mut out, self.id, self.object_id, self.batch_id);
+        write_record_members(&mut out, &self.record_json);
         out
     }
 }
 
-/// Appends the API object of one grasp (see [`GraspRow::api_json`]) to `out`.
-fn write_api_json(out: &mut String, id: i64, object_id: Uuid, batch_id: Uuid, record: &str) {
+/// Where the API JSON of a grasp is written: the response text of one grasp, or the bytes of a
+/// page (which packed records are written into directly).
+trait JsonSink {
+    fn put(&mut self, text: &str);
+}
+
+impl JsonSink for String {
+    fn put(&mut self, text: &str) {
+        self.push_str(text);
+    }
+}
+
+impl JsonSink for Vec<u8> {
+    fn put(&mut self, text: &str) {
+        self.extend_from_slice(text.as_bytes());
+    }
+}
+
+/// Appends the opening of a grasp's API object, `{"id":…,"object_id":"…","batch_id":"…"`
+/// (no closing brace: the record's members follow).
+fn write_api_keys(out: &mut impl JsonSink, id: i64, object_id: Uuid, batch_id: Uuid) {
+    let mut uuid = Uuid::encode_buffer();
+    out.put("{\"id\":");
+    out.put(itoa::Buffer::new().format(id));
+    out.put(",\"object_id\":\"");
+    out.put(object_id.hyphenated().encode_lower(&mut uuid));
+    out.put("\",\"batch_id\":\"");
+    out.put(batch_id.hyphenated().encode_lower(&mut uuid));
+    out.put("\"");
+}
+
+/// Appends the members of the record object `record` (its JSON text) after the keys of
+/// [`write_api_keys`], and the closing brace: the record is spliced, not parsed.
+fn write_record_members(out: &mut impl JsonSink, record: &str) {
     let body = record.trim_start();
     let rest = body.strip_prefix('{').unwrap_or(body).trim_start();
-    let mut uuid = Uuid::encode_buffer();
-    out.push_str("{\"id\":");
-    out.push_str(itoa::Buffer::new().format(id));
-    out.push_str(",\"object_id\":\"");
-    out.push_str(object_id.hyphenated().encode_lower(&mut uuid));
-    out.push_str("\",\"batch_id\":\"");
-    out.push_str(batch_id.hyphenated().encode_lower(&mut uuid));
-    out.push('"');
     if !rest.starts_with('}') {
-        out.push(',');
+        out.put(",");
     }
-    out.push_str(rest);
+    out.put(rest);
+}
+
+/// Appends the API object of the grasp in `row` (selected with [`SELECTED`]) to `out`: a packed
+/// record's JSON is written straight into `out`, its opening brace then turned into the comma
+/// after the keys; a record stored as text is spliced in.
+fn write_row_json(
+    out: &mut Vec<u8>,
+    row: &sqlx::postgres::PgRow,
+    id: i64,
+) -> Result<(), StoreError> {
+    write_api_keys(out, id, row.try_get(1)?, row.try_get(2)?);
+    match row.try_get::<Option<&[u8]>, _>(4)? {
+        Some(packed) => {
+            let at = out.len();
+            packed::write_json(packed, out)
+                .map_err(|e| StoreError::Corrupt(format!("grasp {id}: {e}")))?;
+            match out.get(at..at + 2) {
+                // An empty record: the keys' object closes at once.
+                Some(b"{}") => {
+                    out.remove(at);
+                }
+                Some([b'{', _]) => out[at] = b',',
+                _ => {
+                    return Err(StoreError::Corrupt(format!(
+                        "grasp {id}: its record's JSON is not an object"
+                    )))
+                }
+            }
+        }
+        None => {
+            let record = row
+                .try_get::<Option<&str>, _>(3)?
+                .ok_or_else(|| StoreError::Corrupt(format!("grasp {id} has no record")))?;
+            write_record_members(out, record);
+        }
+    }
+    Ok(())
 }
 
 /// How [`grasp_page_json`] lays out the grasps it writes.
@@ -249,9 +311,10 @@ impl<'f> PageQuery<'f> {
 }
 
 /// [`grasp_page`] written straight into `out` as API JSON objects ([`GraspRow::api_json`]) in
-/// `layout`, row by row as they arrive: no per-row `GraspRow` is built. With `cap` false the
-/// page cap does not apply (exports stream chunk after chunk). On an error `out` may hold part
-/// of the page.
+/// `layout`, row by row as they arrive: no per-row `GraspRow` is built, and packed records are
+/// written as JSON into `out` itself. What is written is UTF-8 (JSON text). With `cap` false
+/// the page cap does not apply (exports stream chunk after chunk). On an error `out` may hold
+/// part of the page.
 pub async fn grasp_page_json(
     pool: &PgPool,
     filter: &GraspFilter,
@@ -259,23 +322,21 @@ pub async fn grasp_page_json(
     limit: u32,
     cap: bool,
     layout: JsonLayout,
-    out: &mut String,
+    out: &mut Vec<u8>,
 ) -> Result<JsonPage, StoreError> {
     let limit = if cap { capped(limit) } else { i64::from(limit.max(1)) };
     let page = PageQuery::new(filter, after, limit);
     let mut rows = page.query().fetch(pool);
     let mut page = JsonPage { count: 0, last_id: None };
-    let mut scratch = Vec::new();
     while let Some(row) = rows.try_next().await? {
         let id: i64 = row.try_get(0)?;
         if layout == JsonLayout::Array && page.count > 0 {
-            out.push(',');
+            out.push(b',');
         }
         let before = out.len();
-        let record = record_json(&row, &mut scratch)?;
-        write_api_json(out, id, row.try_get(1)?, row.try_get(2)?, record);
+        write_row_json(out, &row, id)?;
         if layout == JsonLayout::Lines {
-            out.push('\n');
+            out.push(b'\n');
         }
         if page.count == 0 {
             // Room for the rest of the page at the first grasp's size (plus a little), so a page

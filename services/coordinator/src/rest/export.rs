@@ -21,7 +21,7 @@ use super::query::QueryPairs;
 
 enum Next {
     /// A chunk already written (the first, read before answering) and the page it was.
-    Written(String, JsonPage),
+    Written(Vec<u8>, JsonPage),
     After(i64),
     Done,
 }
@@ -76,9 +76,9 @@ async fn read_chunk(
     filter: &GraspFilter,
     after: Option<i64>,
     chunk: u32,
-) -> Result<(String, JsonPage), dexgrasp_store::StoreError> {
+) -> Result<(Vec<u8>, JsonPage), dexgrasp_store::StoreError> {
     // `grasp_page_json` sizes the text for the chunk from its first grasp.
-    let mut text = String::new();
+    let mut text = Vec::new();
     let page =
         read::grasp_page_json(pool, filter, after, chunk, false, JsonLayout::Lines, &mut text)
             .await?;

@@ -49,7 +49,7 @@ pub fn filter_of(query: &QueryPairs) -> ApiResult<GraspFilter> {
     })
 }
 
-fn json_response(body: String) -> Response {
+fn json_response(body: impl IntoResponse) -> Response {
     ([(header::CONTENT_TYPE, "application/json")], body).into_response()
 }
 
@@ -78,21 +78,21 @@ pub async fn list(
     // record is built and serialised.
     // Sized for a page of candidate records (~0.45 kB of JSON each); pages of validated
     // records (~3.2 kB) grow it.
-    let mut body = String::with_capacity(64 + limit as usize * 512);
-    body.push_str("{\"items\":[");
+    let mut body = Vec::with_capacity(64 + limit as usize * 512);
+    body.extend_from_slice(b"{\"items\":[");
     let page =
         read::grasp_page_json(&ctx.pool, &filter, after, limit, true, JsonLayout::Array, &mut body)
             .await?;
-    body.push_str("],\"next_cursor\":");
+    body.extend_from_slice(b"],\"next_cursor\":");
     match page.last_id.filter(|_| page.count == limit as usize) {
         Some(last) => {
-            body.push('"');
-            body.push_str(&cursor::encode(&scope, &last.to_string()));
-            body.push('"');
+            body.push(b'"');
+            body.extend_from_slice(cursor::encode(&scope, &last.to_string()).as_bytes());
+            body.push(b'"');
         }
-        None => body.push_str("null"),
+        None => body.extend_from_slice(b"null"),
     }
-    body.push('}');
+    body.push(b'}');
     Ok(json_response(body))
 }
 
