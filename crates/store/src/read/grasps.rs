@@ -119,18 +119,8 @@ fn write_row_json(
             let at = out.len();
             packed::write_json(packed, out)
                 .map_err(|e| StoreError::Corrupt(format!("grasp {id}: {e}")))?;
-            match out.get(at..at + 2) {
-                // An empty record: the keys' object closes at once.
-                Some(b"{}") => {
-                    out.remove(at);
-                }
-                Some([b'{', _]) => out[at] = b',',
-                _ => {
-                    return Err(StoreError::Corrupt(format!(
-                        "grasp {id}: its record's JSON is not an object"
-                    )))
-                }
-            }
+            splice_record_at(out, at)
+                .map_err(|detail| StoreError::Corrupt(format!("grasp {id}: {detail}")))?;
         }
         None => {
             let record = row
@@ -138,6 +128,20 @@ fn write_row_json(
                 .ok_or_else(|| StoreError::Corrupt(format!("grasp {id} has no record")))?;
             write_record_members(out, record);
         }
+    }
+    Ok(())
+}
+
+/// Joins the record object written at `out[at..]` to the keys before it: its opening brace
+/// becomes the comma after them (or goes, for an empty record).
+fn splice_record_at(out: &mut Vec<u8>, at: usize) -> Result<(), &'static str> {
+    match out.get(at..at + 2) {
+        // An empty record: the keys' object closes at once.
+        Some(b"{}") => {
+            out.remove(at);
+        }
+        Some([b'{', _]) => out[at] = b',',
+        _ => return Err("its record's JSON is not an object"),
     }
     Ok(())
 }
@@ -379,6 +383,44 @@ mod tests {
         assert_eq!(json["batch_id"], Uuid::max().to_string());
         assert_eq!(json["part"], "handle");
         assert_eq!(json["q"], serde_json::json!([1, 2]));
+    }
+
+    /// A packed record written into the page after its keys reads back as the API JSON that
+    /// splicing the record's serde_json text gives; an empty record and a non-object are handled.
+    #[test]
+    fn packed_records_spliced_in_place_match_the_text_splice() {
+        let record: dexgrasp_format::GraspRecord = serde_json::from_value(serde_json::json!({
+            "schema": 1, "object": "mug", "part": "handle", "style": "wrap", "seed": 3,
+            "index": 4711, "hand": "shadow_right",
+            "wrist": {"translation": [0.01, -0.02, 0.3], "quat_wxyz": [0.5, -0.5, 0.5, 0.5]},
+            "joints": {"rh_FFJ1": 0.1, "rh_THJ5": -0.25, "custom_joint": 1e-17},
+            "energy": {"total": 1.5, "pen": 0.0},
+            "config_hash": "9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08"
+        }))
+        .unwrap();
+        let bytes = packed::pack(&record).unwrap();
+        let text = serde_json::to_string(&record).unwrap();
+        let (id, object, batch) = (7, Uuid::nil(), Uuid::max());
+        let mut page = Vec::new();
+        write_api_keys(&mut page, id, object, batch);
+        let at = page.len();
+        packed::write_json(&bytes, &mut page).unwrap();
+        splice_record_at(&mut page, at).unwrap();
+        let expected = GraspRow { id, object_id: object, batch_id: batch, record_json: text };
+        assert_eq!(String::from_utf8(page).unwrap(), expected.api_json());
+
+        let mut empty = Vec::new();
+        write_api_keys(&mut empty, id, object, batch);
+        let at = empty.len();
+        empty.extend_from_slice(b"{}");
+        splice_record_at(&mut empty, at).unwrap();
+        let json: serde_json::Value = serde_json::from_slice(&empty).unwrap();
+        assert_eq!(json.as_object().map(|o| o.len()), Some(3));
+
+        let mut array = b"{\"id\":1".to_vec();
+        array.extend_from_slice(b"[1]");
+        assert!(splice_record_at(&mut array, 7).is_err());
+        assert!(splice_record_at(&mut array, 100).is_err(), "nothing written there");
     }
 
     #[test]
