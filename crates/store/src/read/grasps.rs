@@ -94,8 +94,8 @@ fn write_api_keys(out: &mut impl JsonSink, id: i64, object_id: Uuid, batch_id: U
     out.put("\"");
 }
 
-/// Appends the members of the record object `record` (its JSON text) after the keys of
-/// [`write_api_keys`], and the closing brace: the record is spliced, not parsed.
+/// Appends the members of the record object `record` (its JSON text, closing brace included)
+/// after the keys of [`write_api_keys`]: the record is spliced, not parsed.
 fn write_record_members(out: &mut impl JsonSink, record: &str) {
     let body = record.trim_start();
     let rest = body.strip_prefix('{').unwrap_or(body).trim_start();
@@ -114,20 +114,14 @@ fn write_row_json(
     id: i64,
 ) -> Result<(), StoreError> {
     write_api_keys(out, id, row.try_get(1)?, row.try_get(2)?);
-    match row.try_get::<Option<&[u8]>, _>(4)? {
-        Some(packed) => {
+    match stored_record(row, id)? {
+        StoredRecord::Packed(packed) => {
             let at = out.len();
-            packed::write_json(packed, out)
-                .map_err(|e| StoreError::Corrupt(format!("grasp {id}: {e}")))?;
+            write_packed_json(out, packed, id)?;
             splice_record_at(out, at)
                 .map_err(|detail| StoreError::Corrupt(format!("grasp {id}: {detail}")))?;
         }
-        None => {
-            let record = row
-                .try_get::<Option<&str>, _>(3)?
-                .ok_or_else(|| StoreError::Corrupt(format!("grasp {id} has no record")))?;
-            write_record_members(out, record);
-        }
+        StoredRecord::Text(text) => write_record_members(out, text),
     }
     Ok(())
 }
@@ -164,8 +158,31 @@ pub struct JsonPage {
     pub last_id: Option<i64>,
 }
 
-/// The columns every grasp read selects, in this order: [`record_json`] reads the last two.
+/// The columns every grasp read selects, in this order: [`stored_record`] reads the last two.
 const SELECTED: &str = "SELECT id, object_id, batch_id, record, packed FROM grasps";
+
+/// A grasp's record as its row holds it.
+enum StoredRecord<'r> {
+    /// Packed bytes (migration 0009 on).
+    Packed(&'r [u8]),
+    /// JSON text, as rows from before migration 0009 hold it.
+    Text(&'r str),
+}
+
+/// The record of grasp `id` in a row selected with [`SELECTED`].
+fn stored_record(row: &sqlx::postgres::PgRow, id: i64) -> Result<StoredRecord<'_>, StoreError> {
+    if let Some(packed) = row.try_get::<Option<&[u8]>, _>(4)? {
+        return Ok(StoredRecord::Packed(packed));
+    }
+    row.try_get::<Option<&str>, _>(3)?
+        .map(StoredRecord::Text)
+        .ok_or_else(|| StoreError::Corrupt(format!("grasp {id} has no record")))
+}
+
+/// Appends the JSON of the packed record of grasp `id` to `out`.
+fn write_packed_json(out: &mut Vec<u8>, packed: &[u8], id: i64) -> Result<(), StoreError> {
+    packed::write_json(packed, out).map_err(|e| StoreError::Corrupt(format!("grasp {id}: {e}")))
+}
 
 /// The record's JSON text of a row selected with [`SELECTED`]: its packed form written as JSON
 /// into `scratch` (cleared first), or the stored text of a row from before migration 0009.
@@ -173,18 +190,15 @@ fn record_json<'r>(
     row: &'r sqlx::postgres::PgRow,
     scratch: &'r mut Vec<u8>,
 ) -> Result<&'r str, StoreError> {
-    let id = || row.try_get::<i64, _>(0).unwrap_or_default();
-    match row.try_get::<Option<&[u8]>, _>(4)? {
-        Some(packed) => {
+    let id = row.try_get::<i64, _>(0).unwrap_or_default();
+    match stored_record(row, id)? {
+        StoredRecord::Packed(packed) => {
             scratch.clear();
-            packed::write_json(packed, scratch)
-                .map_err(|e| StoreError::Corrupt(format!("grasp {}: {e}", id())))?;
+            write_packed_json(scratch, packed, id)?;
             std::str::from_utf8(scratch)
-                .map_err(|e| StoreError::Corrupt(format!("grasp {} JSON: {e}", id())))
+                .map_err(|e| StoreError::Corrupt(format!("grasp {id} JSON: {e}")))
         }
-        None => row
-            .try_get::<Option<&str>, _>(3)?
-            .ok_or_else(|| StoreError::Corrupt(format!("grasp {} has no record", id()))),
+        StoredRecord::Text(text) => Ok(text),
     }
 }
 
