@@ -101,6 +101,23 @@ pub enum MeshError {
         /// Name of the empty part.
         name: String,
     },
+    /// The surface encloses no volume: every vertex lies on one plane (or line), so there is
+    /// no solid to simulate.
+    #[error("the mesh encloses no volume ({volume:.3e} m³ within a {diagonal:.3} m bounding-box diagonal: its vertices lie on one plane) (hint: export the solid object, not a flattened or 2-D drawing of it)")]
+    NoVolume {
+        /// Enclosed volume after normalisation, m³.
+        volume: f64,
+        /// Bounding-box diagonal after normalisation, m.
+        diagonal: f64,
+    },
+    /// The input was not watertight and its rebuilt surface kept no face of this part.
+    #[error("part {name:?} has no surface left after the mesh was rebuilt as a watertight surface at {resolution} voxels across (hint: the part is thinner than a voxel; make the mesh watertight so it needs no rebuild, or raise `remesh_resolution`)")]
+    PartLostInRemesh {
+        /// Name of the lost part.
+        name: String,
+        /// Voxels across the rebuild's grid (`PrepareConfig::remesh_resolution`).
+        resolution: usize,
+    },
     /// The per-face labels do not cover the faces one to one.
     #[error("the labels give {labels} faces but the mesh has {faces} (hint: the labels were made for a different mesh; regenerate them)")]
     LabelCountMismatch {

@@ -147,6 +147,7 @@ pub fn prepare(obj: LoadedObject, cfg: &PrepareConfig) -> Result<PreparedObject,
     if flipped > 0 {
         repairs.push(Repair::ReorientedShells { count: flipped });
     }
+    check_solid(&mesh, watertight, cfg.remesh_resolution)?;
 
     // Parts: boxes and categories from the input geometry (exact even when the collision
     // surface was rebuilt), face counts and areas from the collision surface.
@@ -207,6 +208,41 @@ pub fn prepare(obj: LoadedObject, cfg: &PrepareConfig) -> Result<PreparedObject,
         accel: lock,
         part_grids: OnceLock::new(),
     })
+}
+
+/// Largest enclosed volume, relative to the cube of the bounding-box diagonal, that counts as
+/// none: a mesh flattened onto a plane or a line encloses exactly 0 (up to rounding, ~1e-16 of
+/// it), while the thinnest real objects (a 0.1 mm sheet of paper on a 30 cm diagonal) enclose
+/// more than 1e-6.
+const MIN_RELATIVE_VOLUME: f64 = 1e-9;
+/// Smallest part area on the collision surface, relative to the squared diagonal, that counts as
+/// a surface (a part of zero-area faces has none to sample grasp points from).
+const MIN_RELATIVE_AREA: f64 = 1e-12;
+
+/// Refuses a collision surface the later stages cannot use, with the reason, rather than let
+/// synthesis or validation fail on it later with a hint that does not apply: one that encloses
+/// no volume (the physics needs a solid), or a part left without surface (nothing to grasp):
+/// zero-area faces only, or, when the surface was rebuilt, a part thinner than the rebuild's
+/// voxels that no rebuilt face was assigned to.
+fn check_solid(mesh: &RawMesh, watertight: bool, resolution: usize) -> Result<(), MeshError> {
+    let (lo, hi) = mesh.bounds().ok_or(MeshError::NoFaces)?;
+    let diagonal = (hi - lo).norm();
+    let volume = mesh.signed_volume().abs();
+    if volume.is_nan() || volume <= MIN_RELATIVE_VOLUME * diagonal.powi(3) {
+        return Err(MeshError::NoVolume { volume, diagonal });
+    }
+    for (p, name) in mesh.part_names.iter().enumerate() {
+        let area: f64 = mesh.part_faces(p).map(|f| mesh.face_area(f)).sum();
+        if area.is_nan() || area <= MIN_RELATIVE_AREA * diagonal * diagonal {
+            let name = name.clone();
+            return Err(if watertight {
+                MeshError::EmptyPart { name }
+            } else {
+                MeshError::PartLostInRemesh { name, resolution }
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Fills the object's grid (see [`banded_grid`], with `sdf_exact_band`).
