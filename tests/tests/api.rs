@@ -341,6 +341,12 @@ async fn every_filter_selects_exactly_the_matching_grasps() {
         ("category=bottle".into(), Box::new(|g| g.record.object == "bottle")),
         ("part=handle".into(), Box::new(|g| g.record.part == "handle")),
         ("style=pinch".into(), Box::new(|g| g.record.style == "pinch")),
+        // Styles and fingers match whatever their case.
+        ("style=PINCH".into(), Box::new(|g| g.record.style == "pinch")),
+        (
+            "finger=Index".into(),
+            Box::new(|g| g.validation().contact_fingers.iter().any(|f| f == "index")),
+        ),
         (
             "finger=index".into(),
             Box::new(|g| g.validation().contact_fingers.iter().any(|f| f == "index")),
@@ -386,6 +392,20 @@ async fn every_filter_selects_exactly_the_matching_grasps() {
         let (status, body) = app.get(&format!("/v1/grasps?{bad}")).await;
         assert_eq!(status, 400, "{bad}: {body}");
         assert!(body["error"]["message"].as_str().is_some_and(|m| !m.is_empty()), "{bad}");
+    }
+    // A style or finger outside the vocabulary is a 400 naming the accepted values, not an
+    // empty page (on the export too).
+    for (bad, accepted) in [
+        ("style=grip", "`wrap` or `pinch`"),
+        ("finger=toe", "thumb, index, middle, ring, little, palm"),
+        ("finger=index,toe", "thumb, index, middle, ring, little, palm"),
+    ] {
+        for route in ["/v1/grasps", "/v1/export"] {
+            let (status, body) = app.get(&format!("{route}?{bad}")).await;
+            assert_eq!(status, 400, "{route}?{bad}: {body}");
+            let message = body["error"]["message"].as_str().unwrap_or_default();
+            assert!(message.contains(accepted), "{route}?{bad}: {message}");
+        }
     }
     app.finish().await;
 }

@@ -8,6 +8,7 @@
 use axum::extract::{Path, RawQuery, State};
 use axum::http::{header, HeaderMap};
 use axum::response::{IntoResponse, Response};
+use dexgrasp_hand::{Finger, Style};
 use dexgrasp_store::read::{self, GraspFilter, JsonLayout};
 
 use super::auth::{check, Access};
@@ -24,7 +25,9 @@ pub const FILTER_PARAMS: [&str; 9] =
 /// Default page size of `/v1/grasps`.
 pub const DEFAULT_LIMIT: u32 = 100;
 
-/// Builds the store filter from query parameters (400 on malformed values).
+/// Builds the store filter from query parameters (400 on malformed values). Styles and fingers
+/// are closed vocabularies: a name outside them is a 400 naming the accepted ones (not an empty
+/// page), and names match case-insensitively (`WRAP` is `wrap`).
 pub fn filter_of(query: &QueryPairs) -> ApiResult<GraspFilter> {
     let uuid = |key: &str| -> ApiResult<Option<uuid::Uuid>> {
         query
@@ -41,8 +44,28 @@ pub fn filter_of(query: &QueryPairs) -> ApiResult<GraspFilter> {
         batch_id: uuid("batch")?,
         category: query.get("category").map(str::to_owned),
         part: query.get("part").map(str::to_owned),
-        style: query.get("style").map(str::to_owned),
-        fingers: query.all("finger"),
+        style: query
+            .get("style")
+            .map(|v| {
+                v.parse::<Style>().map(|s| s.as_str().to_owned()).map_err(|_| {
+                    ApiError::bad_request(format!(
+                        "query parameter `style`: `{v}` is not `wrap` or `pinch`"
+                    ))
+                })
+            })
+            .transpose()?,
+        fingers: query
+            .all("finger")
+            .iter()
+            .map(|v| {
+                v.parse::<Finger>().map(|f| f.as_str().to_owned()).map_err(|_| {
+                    ApiError::bad_request(format!(
+                        "query parameter `finger`: `{v}` is not a finger (hint: one of {})",
+                        Finger::ALL.map(Finger::as_str).join(", ")
+                    ))
+                })
+            })
+            .collect::<ApiResult<_>>()?,
         min_q1: query.finite("min_q1")?,
         max_pen_mm: query.finite("max_pen_mm")?,
         valid: query.parsed("valid", "`true` or `false`")?,

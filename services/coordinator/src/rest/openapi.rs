@@ -46,7 +46,11 @@ const GRASP_FILTERS: [(&str, &str); 9] = [
     ("category", "object category"),
     ("part", "part name"),
     ("style", "`wrap` or `pinch`"),
-    ("finger", "a contacting finger; repeat (or comma-separate) to require several"),
+    (
+        "finger",
+        "a contacting finger (`thumb`, `index`, `middle`, `ring`, `little` or `palm`); repeat (or \
+         comma-separate) to require several",
+    ),
     ("min_q1", "minimum Ferrari–Canny ε"),
     ("max_pen_mm", "maximum penetration depth, mm"),
     ("valid", "`true` or `false`"),
