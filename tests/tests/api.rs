@@ -593,6 +593,39 @@ async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
         .await;
     assert_eq!(status, 422, "{body}");
 
+    // NUL characters, which PostgreSQL text cannot hold: in the batch name a 400, in an
+    // object's fields or its mesh's part names a 422 naming the object (not a failed insert).
+    let (status, body) = app
+        .upload(
+            &json!({"name": "b\u{0}", "objects": [{"name": "m", "mesh": "mug.obj"}]}),
+            &[("mug.obj", mug_obj().into_bytes())],
+            Some(OPERATOR),
+        )
+        .await;
+    assert_eq!(status, 400, "{body}");
+    assert_eq!(body["error"]["code"], "malformed_manifest");
+    let tetra_with = |group: &str| {
+        format!(
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\ng {group}\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n"
+        )
+    };
+    for (object, file, field) in [
+        (json!({"name": "m\u{0}", "mesh": "t.obj"}), tetra_with("body"), "`name`"),
+        (
+            json!({"name": "m", "mesh": "t.obj", "category": "c\u{0}"}),
+            tetra_with("body"),
+            "`category`",
+        ),
+        (json!({"name": "m", "mesh": "t.obj"}), tetra_with("ha\u{0}ndle"), "part name"),
+    ] {
+        let manifest = json!({"objects": [object]});
+        let (status, body) =
+            app.upload(&manifest, &[("t.obj", file.into_bytes())], Some(OPERATOR)).await;
+        assert_eq!(status, 422, "{manifest}: {body}");
+        let error = body["error"]["details"][0]["error"].as_str().unwrap_or_default();
+        assert!(error.starts_with(field) && error.contains("NUL"), "{manifest}: {error}");
+    }
+
     // Oversize body: 413.
     let big = vec![b'#'; 200 * 1024];
     let (status, body) = app

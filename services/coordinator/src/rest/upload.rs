@@ -150,10 +150,27 @@ fn malformed(message: impl Into<String>) -> ApiError {
     ApiError::new(StatusCode::BAD_REQUEST, "malformed_manifest", message)
 }
 
-/// A file name from the manifest: relative, no `..`, not empty.
+/// A file name from the manifest: relative, no `..`, not empty, no NUL.
 fn safe_relative(name: &str) -> bool {
     let path = FsPath::new(name);
-    !name.is_empty() && path.components().all(|c| matches!(c, Component::Normal(_)))
+    !name.is_empty()
+        && !name.contains('\0')
+        && path.components().all(|c| matches!(c, Component::Normal(_)))
+}
+
+/// What a text value may not contain: PostgreSQL's `text` and `jsonb` cannot hold U+0000, so a
+/// name or configuration carrying one is refused at upload (a 400, or a problem of its object)
+/// instead of failing the insert.
+const NUL_PROBLEM: &str = "contains a NUL character (U+0000), which stored text cannot hold";
+
+/// Whether a JSON value holds a NUL character in any string or key.
+fn json_has_nul(value: &Value) -> bool {
+    match value {
+        Value::String(text) => text.contains('\0'),
+        Value::Array(items) => items.iter().any(json_has_nul),
+        Value::Object(map) => map.iter().any(|(k, v)| k.contains('\0') || json_has_nul(v)),
+        _ => false,
+    }
 }
 
 /// Reads the multipart body: the `manifest` field and `file` fields keyed by file name.
@@ -187,7 +204,8 @@ async fn read_parts(
                 let name = file_name.ok_or_else(|| malformed("a `file` field has no file name"))?;
                 if !safe_relative(&name) {
                     return Err(malformed(format!(
-                        "file name `{name}` must be a relative path without `..`"
+                        "file name `{}` must be a relative path without `..` or NUL characters",
+                        name.escape_debug()
                     )));
                 }
                 if files.insert(name.clone(), bytes.to_vec()).is_some() {
@@ -238,8 +256,28 @@ fn check_references(
     let mut problems = Vec::new();
     let mut names = BTreeSet::new();
     let mut referenced = BTreeSet::new();
+    if manifest.name.contains('\0') {
+        return Err(malformed(format!("the batch name {NUL_PROBLEM}")));
+    }
+    if manifest.options.config.as_ref().is_some_and(json_has_nul) {
+        return Err(malformed(format!("`options.config` {NUL_PROBLEM}")));
+    }
     for object in &manifest.objects {
         let problem = |error: String| ErrorDetail { object: object.name.clone(), error };
+        let texts = [
+            ("name", Some(&object.name)),
+            ("mesh", Some(&object.mesh)),
+            ("category", object.category.as_ref()),
+            ("face_labels", object.face_labels.as_ref()),
+            ("part_names", object.part_names.as_ref()),
+            ("labels_checksum", object.labels_checksum.as_ref()),
+            ("single_part", object.single_part.as_ref()),
+        ];
+        for (field, text) in texts {
+            if text.is_some_and(|t| t.contains('\0')) {
+                problems.push(problem(format!("`{field}` {NUL_PROBLEM}")));
+            }
+        }
         if object.name.trim().is_empty() {
             problems.push(problem("the object has no name".into()));
         } else if !names.insert(object.name.as_str()) {
@@ -312,12 +350,12 @@ fn parse_objects(
                 text.replace(&format!("{}/", dir.path().display()), "")
                     .replace(&format!("{}/", scratch.path().display()), "")
             };
-            loaded
-                .map(|loaded| Parsed {
-                    category: loaded.category,
-                    part_names: loaded.mesh.part_names,
-                })
-                .map_err(|e| strip(e.to_string()))
+            let loaded = loaded.map_err(|e| strip(e.to_string()))?;
+            // Part names come from the mesh's groups or the part-names file.
+            if let Some(name) = loaded.mesh.part_names.iter().find(|n| n.contains('\0')) {
+                return Err(format!("part name `{}` {NUL_PROBLEM}", name.escape_debug()));
+            }
+            Ok(Parsed { category: loaded.category, part_names: loaded.mesh.part_names })
         })
         .collect())
 }
