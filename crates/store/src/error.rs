@@ -68,6 +68,12 @@ impl From<sqlx::Error> for StoreError {
                         "{message} (hint: every referenced artifact, batch or object must exist)"
                     )),
                     "23514" | "23502" | "22P02" | "22003" => Self::InvalidInput(message),
+                    // character_not_in_repertoire, untranslatable_character: text or jsonb
+                    // carrying a NUL character (U+0000), which neither can hold
+                    "22021" | "22P05" => Self::InvalidInput(format!(
+                        "{message} (hint: names, captions and configurations may not contain \
+                         NUL characters)"
+                    )),
                     // serialization_failure, deadlock_detected
                     "40001" | "40P01" => Self::Retry(message),
                     // admin_shutdown, crash_shutdown, cannot_connect_now, too_many_connections

@@ -59,6 +59,13 @@ pub async fn create_batch_is_all_or_nothing(store: Arc<dyn Store>) {
     assert!(store.object(bad.objects[0].id).await.expect("object").is_none());
     assert!(!store.has_artifact(bad.artifacts[0].digest()).await.expect("has"));
     assert!(claim(store.as_ref(), "w", 10).await.is_empty());
+    // Text the database cannot hold (a NUL character) is bad input too, and stores nothing.
+    let mut nul = fixtures::batch(2, 0, 3);
+    nul.objects[1].name = "mug\0".into();
+    let err = store.create_batch(nul.clone()).await.expect_err("a NUL must be refused");
+    assert!(matches!(err, StoreError::InvalidInput(_)), "{err}");
+    assert!(store.batch(nul.id).await.expect("batch").is_none());
+    assert!(store.object(nul.objects[0].id).await.expect("object").is_none());
 
     let good = fixtures::batch(1, 0, 3);
     store.create_batch(good.clone()).await.expect("create");
