@@ -654,6 +654,13 @@ async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
         assert_eq!(status, 404, "{path}: {body}");
         assert_eq!(body["error"]["code"], "not_found", "{path}");
     }
+    // A path and query string over 8 KiB: 414 in the error shape (just under it is served).
+    let long = "a".repeat(8 * 1024);
+    let (status, body) = app.get(&format!("/v1/grasps?category={long}")).await;
+    assert_eq!(status, 414, "{body}");
+    assert_eq!(body["error"]["code"], "uri_too_long");
+    let (status, body) = app.get(&format!("/v1/grasps?category={}", &long[..8000])).await;
+    assert_eq!(status, 200, "{body}");
     let r = app
         .http
         .post(app.url(&format!("/v1/batches/{unknown}/cancel")))

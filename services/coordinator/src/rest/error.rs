@@ -36,6 +36,18 @@ impl ApiError {
         Self { status, code, message: message.into(), details: Vec::new(), retry_after_secs: None }
     }
 
+    /// 414 `uri_too_long`: the path and query string exceed `limit_bytes`.
+    pub fn uri_too_long(limit_bytes: usize) -> Self {
+        Self::new(
+            StatusCode::URI_TOO_LONG,
+            "uri_too_long",
+            format!(
+                "the path and query string exceed {limit_bytes} bytes (hint: filters, ids and \
+                 cursors are short; check the URL that was built)"
+            ),
+        )
+    }
+
     /// 400 `bad_request`.
     pub fn bad_request(message: impl Into<String>) -> Self {
         Self::new(StatusCode::BAD_REQUEST, "bad_request", message)

@@ -74,7 +74,25 @@ pub async fn guard(State(ctx): State<ApiContext>, request: Request, next: Next) 
     let started = Instant::now();
     let route = route_of(&request);
     let method = request.method().as_str().to_owned();
-    let response = match ctx.limiter.clone().try_acquire_owned() {
+    let uri = request.uri();
+    let uri_bytes = uri.path().len() + uri.query().map_or(0, str::len);
+    let response = if uri_bytes > MAX_URI_BYTES {
+        ApiError::uri_too_long(MAX_URI_BYTES).into_response()
+    } else {
+        limited(&ctx, request, next, &route).await
+    };
+    ctx.metrics.record(&route, &method, response.status(), started);
+    response
+}
+
+/// Longest path plus query string an API route accepts, bytes; longer is a 414 in the API's
+/// error shape. Every filter, id and cursor fits in a few hundred bytes; the HTTP layer's own
+/// limit (about 64 KiB, answered with an empty 414) stays behind it.
+pub const MAX_URI_BYTES: usize = 8 * 1024;
+
+/// Runs `request` within the concurrency limit and the time limit.
+async fn limited(ctx: &ApiContext, request: Request, next: Next, route: &str) -> Response {
+    match ctx.limiter.clone().try_acquire_owned() {
         Err(_) => {
             ApiError::unavailable("the server is at its concurrent request limit; retry shortly", 1)
                 .into_response()
@@ -91,7 +109,5 @@ pub async fn guard(State(ctx): State<ApiContext>, request: Request, next: Next) 
                 }
             }
         }
-    };
-    ctx.metrics.record(&route, &method, response.status(), started);
-    response
+    }
 }
