@@ -209,6 +209,41 @@ fn synth_errors_name_the_problem_and_write_nothing() {
 }
 
 #[test]
+fn a_huge_inits_count_streams_instead_of_asking_for_its_memory_up_front() {
+    // 10^14 candidates would need petabytes at once; the run must start and write candidates
+    // chunk by chunk (it is stopped here once it has).
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out.jsonl");
+    let hammer = example("hammer");
+    let args = hammer_handle_pinches(&hammer, "100000000000000", "2", &["--out", path(&out)]);
+    let mut child = Command::new(dexgrasp_binary())
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("dexgrasp runs");
+    let temp = dir.path().join(format!(".out.jsonl.tmp-{}", child.id()));
+    let began = std::time::Instant::now();
+    let written = loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            let mut stderr = String::new();
+            use std::io::Read as _;
+            child.stderr.take().expect("stderr").read_to_string(&mut stderr).ok();
+            panic!("the run ended ({status}) instead of streaming: {stderr}");
+        }
+        let size = std::fs::metadata(&temp).map(|m| m.len()).unwrap_or(0);
+        if size > 0 || began.elapsed() > std::time::Duration::from_secs(120) {
+            break size;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    };
+    child.kill().expect("stopped");
+    child.wait().expect("reaped");
+    assert!(written > 0, "no candidate written within two minutes");
+    assert!(!out.exists(), "an unfinished run left no output in place");
+}
+
+#[test]
 fn synth_is_byte_identical_across_thread_counts_and_validate_reads_its_output() {
     let dir = tempfile::tempdir().expect("temp dir");
     let hammer = example("hammer");

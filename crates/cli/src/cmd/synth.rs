@@ -173,12 +173,15 @@ fn synthesize_to(
     };
 
     let mut out = BufWriter::new(file);
-    let mut energies = Vec::with_capacity(args.inits as usize);
-    let mut checks = Vec::with_capacity(args.inits as usize);
+    // Room for a run of the usual size up front; a larger one grows as it goes (a huge `--inits`
+    // must not ask for all of its memory before the first candidate).
+    let expected = usize::try_from(args.inits).unwrap_or(usize::MAX).min(1 << 16);
+    let mut energies = Vec::with_capacity(expected);
+    let mut checks = Vec::with_capacity(expected);
     let mut synth_seconds = 0.0;
     let mut start = args.first_index;
     while start < end {
-        let stop = end.min(start + CHUNK);
+        let stop = end.min(start.saturating_add(CHUNK));
         let began = Instant::now();
         let chunk: Vec<Candidate> = pool.install(|| {
             (start..stop)
