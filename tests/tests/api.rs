@@ -587,6 +587,15 @@ async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
         assert_eq!(status, 400, "{manifest}: {body}");
         assert_eq!(body["error"]["code"], "malformed_manifest", "{manifest}");
     }
+    // Options that would split a part into billions of synthesis jobs: 400 before anything is
+    // stored (a prepared object's jobs are built at once).
+    let manifest = json!({"objects": [{"name": "m", "mesh": "mug.obj"}],
+                          "options": {"inits_per_part": 4_000_000_000u32, "shard_size": 1}});
+    let (status, body) =
+        app.upload(&manifest, &[("mug.obj", mug_obj().into_bytes())], Some(OPERATOR)).await;
+    assert_eq!(status, 400, "{body}");
+    assert!(body["error"]["message"].as_str().is_some_and(|m| m.contains("shard_size")), "{body}");
+
     // A referenced file that was not uploaded: 422 naming the object.
     let (status, body) = app
         .upload(&json!({"objects": [{"name": "m", "mesh": "gone.obj"}]}), &[], Some(OPERATOR))

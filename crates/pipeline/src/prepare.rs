@@ -57,7 +57,24 @@ impl Default for ObjectOptions {
 }
 
 impl ObjectOptions {
-    /// Checks that the options describe at least one synthesis job of a known style.
+    /// Most synthesis jobs one part and style may be split into (`inits_per_part` over
+    /// `shard_size`, rounded up): the default 5000 over 250 makes 20, a million initial poses in
+    /// shards of 100 make this many. A prepared object's follow-up jobs are built in memory and
+    /// inserted in one transaction, so a request for billions (`shard_size` 1) is refused up
+    /// front rather than exhausting the coordinator.
+    pub const MAX_SHARDS: u32 = 10_000;
+
+    /// Synthesis jobs per part and style (0 when `shard_size` is 0).
+    pub fn shards(&self) -> u32 {
+        if self.shard_size == 0 {
+            0
+        } else {
+            self.inits_per_part.div_ceil(self.shard_size)
+        }
+    }
+
+    /// Checks that the options describe at least one synthesis job of a known style, and at most
+    /// [`Self::MAX_SHARDS`] per part and style.
     pub fn check(&self) -> Result<(), JobError> {
         if self.styles.is_empty() {
             return Err(JobError::permanent("`styles` must name at least one style"));
@@ -70,8 +87,20 @@ impl ObjectOptions {
         if self.inits_per_part == 0 || self.shard_size == 0 {
             return Err(JobError::permanent("`inits_per_part` and `shard_size` must be ≥ 1"));
         }
+        if self.shards() > Self::MAX_SHARDS {
+            return Err(JobError::permanent(too_many_shards(self.shards())));
+        }
         Ok(())
     }
+}
+
+/// The message refusing options that split one part and style into `shards` jobs.
+pub fn too_many_shards(shards: u32) -> String {
+    format!(
+        "`inits_per_part` over `shard_size` makes {shards} synthesis jobs per part and style, more \
+         than {} (hint: raise `shard_size`)",
+        ObjectOptions::MAX_SHARDS
+    )
 }
 
 /// Input of a `prepare_object` job (what the upload enqueues).
@@ -443,6 +472,25 @@ mod tests {
         assert_eq!(mesh_file_name("noext"), "mesh");
         assert_eq!(mesh_file_name("weird.o/bj"), "mesh");
         assert_eq!(mesh_file_name("a.b c"), "mesh");
+    }
+
+    #[test]
+    fn options_split_into_at_most_max_shards_jobs_per_part_and_style() {
+        let with = |inits_per_part, shard_size| ObjectOptions {
+            inits_per_part,
+            shard_size,
+            ..ObjectOptions::default()
+        };
+        assert_eq!(ObjectOptions::default().shards(), 20);
+        assert!(ObjectOptions::default().check().is_ok());
+        let most = ObjectOptions::MAX_SHARDS * 250;
+        assert_eq!(with(most, 250).shards(), ObjectOptions::MAX_SHARDS);
+        assert!(with(most, 250).check().is_ok());
+        // One more initial pose needs one more job.
+        let err = with(most + 1, 250).check().unwrap_err();
+        assert!(err.message.contains("raise `shard_size`"), "{}", err.message);
+        assert!(with(u32::MAX, 1).check().is_err());
+        assert!(with(u32::MAX, u32::MAX).check().is_ok());
     }
 
     fn mug() -> PathBuf {
