@@ -95,6 +95,14 @@ pub enum MeshError {
         /// The configured limit.
         limit: usize,
     },
+    /// The mesh has more parts than the configured limit.
+    #[error("the mesh has {count} parts, more than the limit of {limit} (hint: merge its groups into the parts worth grasping, load it as one part with `[parts] source = \"single\"`, or raise the limit in the load options)")]
+    TooManyParts {
+        /// How many parts the mesh has.
+        count: usize,
+        /// The configured limit.
+        limit: usize,
+    },
     /// A named part has no (non-degenerate) face.
     #[error("part {name:?} has no faces (hint: remove the empty group/label or give it geometry)")]
     EmptyPart {

@@ -139,6 +139,23 @@ fn too_many_faces_and_vertices() {
     assert!(matches!(err, MeshError::TooLarge { what: "vertices", .. }), "{err}");
 }
 
+#[test]
+fn too_many_parts() {
+    let dir = tempfile::tempdir().unwrap();
+    // A closed tetrahedron with one group per face, as CAD exports often write them.
+    let per_face = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n\
+                    g a\nf 1 3 2\ng b\nf 1 2 4\ng c\nf 2 3 4\ng d\nf 3 1 4\n";
+    let path = write(dir.path(), "faces.obj", per_face.as_bytes());
+    let opts = LoadOptions { max_parts: 3, ..LoadOptions::default() };
+    let err = load_object(&path, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::TooManyParts { count: 4, limit: 3 }), "{err}");
+    assert!(err.to_string().contains("source = \"single\""), "{err}");
+    let opts = LoadOptions { max_parts: 4, ..LoadOptions::default() };
+    assert_eq!(load_object(&path, &opts).unwrap().mesh.part_names.len(), 4);
+    // The default leaves room for real segmentations.
+    assert!(LoadOptions::default().max_parts >= 64);
+}
+
 fn labels_json(labels: &[u32]) -> String {
     let entries: Vec<String> =
         labels.iter().enumerate().map(|(i, l)| format!("\"{i}\": {l}")).collect();

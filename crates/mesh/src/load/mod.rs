@@ -31,6 +31,11 @@ pub struct LoadOptions {
     pub max_vertices: usize,
     /// Refuse meshes with more faces than this (default 2 000 000, enough for Objaverse assets).
     pub max_faces: usize,
+    /// Refuse meshes with more parts than this (default 256; SAMesh segmentations of the
+    /// DexGraspNet 3.0 objects have a handful). Preparation keeps `samples_per_part` surface
+    /// samples of every part and the pipeline schedules synthesis per part, so a CAD export with
+    /// a group per face would otherwise cost memory and jobs by the million.
+    pub max_parts: usize,
     /// Per-face labels in SAMesh's format (overrides the part source of the file or manifest).
     pub labels: Option<PathBuf>,
     /// Map from label to part name; required with `labels`.
@@ -46,6 +51,7 @@ impl Default for LoadOptions {
         Self {
             max_vertices: 2_000_000,
             max_faces: 2_000_000,
+            max_parts: 256,
             labels: None,
             part_names: None,
             category: None,
@@ -169,6 +175,12 @@ pub fn load_object(path: &Path, opts: &LoadOptions) -> Result<LoadedObject, Mesh
     }
     if soup.group_names.is_empty() {
         soup.group_names.push(SINGLE_PART_NAME.to_string());
+    }
+    if soup.group_names.len() > opts.max_parts {
+        return Err(MeshError::TooManyParts {
+            count: soup.group_names.len(),
+            limit: opts.max_parts,
+        });
     }
     let (mesh, repairs) = clean::clean(soup)?;
     let category = category.unwrap_or_else(|| {
