@@ -48,8 +48,9 @@ pub use hand_spec::{Finger, HandSpec, JointSpec, LinkShape, LinkSpec};
 pub use object::{ObjectGeometry, SurfaceHit};
 pub use report::{DirectionCount, GroupReport, Report};
 pub use validator::{
-    Validator, JOINT_LIMIT_TOLERANCE, REASON_GRAVITY_PREFIX, REASON_INVALID_POSE,
-    REASON_JOINT_LIMITS, REASON_PART_ALIGNMENT, REASON_PENETRATION, REASON_SELF_PENETRATION,
+    Validator, JOINT_LIMIT_TOLERANCE, MAX_PALM_DISTANCE, REASON_GRAVITY_PREFIX,
+    REASON_INVALID_POSE, REASON_JOINT_LIMITS, REASON_PART_ALIGNMENT, REASON_PENETRATION,
+    REASON_SELF_PENETRATION,
 };
 
 /// Largest accepted deviation of a record's quaternion norm from 1 (it is then renormalised).

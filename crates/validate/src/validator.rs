@@ -26,8 +26,15 @@ pub const REASON_SELF_PENETRATION: &str = "self_penetration";
 pub const REASON_PART_ALIGNMENT: &str = "part_alignment";
 /// Reason code: a joint lies outside its limits (by more than [`JOINT_LIMIT_TOLERANCE`]).
 pub const REASON_JOINT_LIMITS: &str = "joint_limits";
-/// Reason code: the pose has a non-finite value or a non-unit quaternion.
+/// Reason code: the pose has a non-finite value or a non-unit quaternion, or its palm lies
+/// farther than [`MAX_PALM_DISTANCE`] from the object.
 pub const REASON_INVALID_POSE: &str = "invalid_pose";
+/// Farthest a palm may lie from the object frame's origin, metres, before its pose is
+/// `invalid_pose`: far beyond any grasp (the normalised object fits within 0.5 m), near enough
+/// that the links' positions stay exact to far below a micrometre. At 10^20 m their millimetre
+/// offsets round away (a hand touching nothing reported penetration and self-penetration), and
+/// at 10^308 the distance queries overflowed.
+pub const MAX_PALM_DISTANCE: f64 = 1000.0;
 /// Reason code: the rigid-body simulation failed numerically (a body's state became
 /// non-finite); the grasp is rejected rather than the run aborted.
 pub const REASON_SIMULATION_UNSTABLE: &str = "simulation_unstable";
@@ -95,11 +102,12 @@ impl<'a> Validator<'a> {
         joints: &[f64],
     ) -> Validation {
         let mut reasons = Vec::new();
-        let finite = joints.len() == self.hand.joint_names.len()
+        let usable = joints.len() == self.hand.joint_names.len()
             && joints.iter().all(|q| q.is_finite())
             && palm_in_object.translation.vector.iter().all(|v| v.is_finite())
-            && palm_in_object.rotation.coords.iter().all(|v| v.is_finite());
-        if !finite || part >= self.object.part_count() {
+            && palm_in_object.rotation.coords.iter().all(|v| v.is_finite())
+            && palm_in_object.translation.vector.norm() <= MAX_PALM_DISTANCE;
+        if !usable || part >= self.object.part_count() {
             return self.rejected(part, vec![REASON_INVALID_POSE.to_owned()]);
         }
         let mut grasp = joints.to_vec();
