@@ -74,6 +74,20 @@ impl Accel {
 
     /// Signed distance (union of shells) with its witness point.
     pub(crate) fn signed_closest(&self, mesh: &RawMesh, p: &Point3<f64>) -> ClosestPoint {
+        match Far::of(p) {
+            Far::Near => self.signed_closest_near(mesh, p),
+            Far::Beyond { proxy, extra } => {
+                let mut cp = self.signed_closest_near(mesh, &proxy);
+                cp.signed_distance += extra;
+                cp
+            }
+            Far::NotFinite(d) => {
+                ClosestPoint { point: *p, normal: Vector3::z(), part: 0, signed_distance: d }
+            }
+        }
+    }
+
+    fn signed_closest_near(&self, mesh: &RawMesh, p: &Point3<f64>) -> ClosestPoint {
         let mut best: Option<ClosestPoint> = None;
         // Shells whose box contains p first: they are the only ones that can give a negative
         // distance, and a negative best prunes every other shell.
@@ -120,24 +134,82 @@ impl Accel {
         part: usize,
     ) -> Option<ClosestPoint> {
         let (tm, faces) = self.parts.get(part)?.as_ref()?;
-        let (proj, (tri, _)) = tm.project_local_point_and_get_location(p, false);
+        let (q, extra) = match Far::of(p) {
+            Far::Near => (*p, 0.0),
+            Far::Beyond { proxy, extra } => (proxy, extra),
+            Far::NotFinite(d) => {
+                return Some(ClosestPoint {
+                    point: *p,
+                    normal: Vector3::z(),
+                    part: part as u32,
+                    signed_distance: d,
+                })
+            }
+        };
+        let (proj, (tri, _)) = tm.project_local_point_and_get_location(&q, false);
         let face = faces[tri as usize] as usize;
         Some(ClosestPoint {
             point: proj.point,
             normal: Self::face_normal(mesh, face),
             part: part as u32,
-            signed_distance: (p - proj.point).norm(),
+            signed_distance: (q - proj.point).norm() + extra,
         })
     }
 
     /// Part of the face closest to `p` over the whole surface, and the unsigned distance.
     pub(crate) fn nearest_face_part(&self, mesh: &RawMesh, p: &Point3<f64>) -> (u32, f64) {
+        let (q, extra) = match Far::of(p) {
+            Far::Near => (*p, 0.0),
+            Far::Beyond { proxy, extra } => (proxy, extra),
+            Far::NotFinite(d) => return (0, d),
+        };
         match &self.whole {
             Some(tm) => {
-                let (proj, (tri, _)) = tm.project_local_point_and_get_location(p, false);
-                (mesh.face_parts[tri as usize], (p - proj.point).norm())
+                let (proj, (tri, _)) = tm.project_local_point_and_get_location(&q, false);
+                (mesh.face_parts[tri as usize], (q - proj.point).norm() + extra)
             }
             None => (0, f64::INFINITY),
         }
+    }
+}
+
+/// Query points farther than this from the origin (any coordinate beyond it), metres, are
+/// answered from a proxy on the way to them (see [`Far`]). Prepared objects are centred at the
+/// origin and at most 0.5 m across.
+pub(crate) const FAR_QUERY: f64 = 1e6;
+
+/// Where a query point lies. parry's closest-point search over a mesh compares squared
+/// distances, which overflow for coordinates near 1e154 and lose every digit of the object's
+/// own size well before: it found no candidate and panicked. A point beyond [`FAR_QUERY`] is
+/// queried from the proxy where the segment from the origin to it crosses that distance, and
+/// the rest of the way is added: by the triangle inequality the result is at least the true
+/// distance and exceeds it by at most r²/`FAR_QUERY` for an object within r of the origin
+/// (below a micrometre for r = 1 m); the closest point is the proxy's.
+enum Far {
+    /// Within [`FAR_QUERY`]: queried as it is.
+    Near,
+    /// Beyond it: query `proxy`, add `extra` to the distance.
+    Beyond { proxy: Point3<f64>, extra: f64 },
+    /// A non-finite point: no query, this distance (infinite, or NaN for NaN).
+    NotFinite(f64),
+}
+
+impl Far {
+    fn of(p: &Point3<f64>) -> Far {
+        if p.coords.iter().any(|c| c.is_nan()) {
+            return Far::NotFinite(f64::NAN);
+        }
+        let largest = p.coords.amax();
+        if largest.is_infinite() {
+            return Far::NotFinite(f64::INFINITY);
+        }
+        if largest <= FAR_QUERY {
+            return Far::Near;
+        }
+        // |p| without overflow: scale by the largest coordinate first.
+        let unit = p.coords / largest;
+        let r = largest * unit.norm();
+        let proxy = Point3::from(unit.normalize() * FAR_QUERY);
+        Far::Beyond { proxy, extra: r - FAR_QUERY }
     }
 }

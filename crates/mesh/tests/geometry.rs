@@ -293,3 +293,32 @@ fn bytes_round_trip_and_thread_count_independence() {
     assert_eq!(back.signed_distance(&p), one.signed_distance(&p));
     assert!(PreparedObject::from_bytes(&bytes[..bytes.len() / 2]).is_err());
 }
+
+#[test]
+fn distances_from_far_and_non_finite_points_are_answers_not_panics() {
+    let half = Vector3::new(0.05, 0.03, 0.02);
+    let obj = prepare(loaded(cuboid("box", Point3::origin(), half)), &test_cfg()).unwrap();
+    let s = obj.transform.scale;
+    let face = half.x * s; // the +x face's distance from the origin, normalised frame
+    for x in [10.0, 1e7, 1e154, 1e300, f64::MAX] {
+        let p = Point3::new(x, 0.0, 0.0);
+        let expected = x - face;
+        let tolerance = 1e-12 * x + 1e-6;
+        let d = obj.signed_distance(&p);
+        assert!((d - expected).abs() <= tolerance, "at x = {x:e}: {d:e}, expected {expected:e}");
+        let cp = obj.closest_point(&p);
+        assert!((cp.point.x - face).abs() < 1e-6, "at x = {x:e}: closest point {:?}", cp.point);
+        let on_part = obj.closest_point_on_part(&p, 0);
+        assert!((on_part.signed_distance - expected).abs() <= tolerance, "at x = {x:e}");
+        let (part, to_part) = obj.nearest_part(&p);
+        assert_eq!(part, 0);
+        assert!((to_part - expected).abs() <= tolerance, "at x = {x:e}: {to_part:e}");
+        assert!((obj.distance_to_part(&p, 0) - expected).abs() <= tolerance, "at x = {x:e}");
+    }
+    let inf = Point3::new(f64::INFINITY, 0.0, 0.0);
+    assert_eq!(obj.signed_distance(&inf), f64::INFINITY);
+    assert_eq!(obj.nearest_part(&inf).1, f64::INFINITY);
+    let nan = Point3::new(f64::NAN, 0.0, 0.0);
+    assert!(obj.signed_distance(&nan).is_nan());
+    assert!(obj.distance_to_part(&nan, 0).is_nan());
+}
