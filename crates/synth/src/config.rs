@@ -357,6 +357,10 @@ pub const DEFAULT_INITS: u64 = 5000;
 /// Most back-off steps of one initial pose (`init.backoff_max / init.backoff_step`).
 pub const MAX_BACKOFF_STEPS: f64 = 1000.0;
 
+/// Largest distance, metres, by which a configuration may place or draw the hand
+/// (`init.retreat_max`, `init.sideways_jitter`, `init.backoff_max`, `energy.palm_distance`).
+pub const MAX_PLACEMENT: f64 = 1.0;
+
 impl SynthConfig {
     /// A stable hash of the configuration: SHA-256 of its canonical JSON (fields in declaration
     /// order, shortest round-trip floats), first 16 hex digits.
@@ -367,7 +371,8 @@ impl SynthConfig {
         hex::encode(&digest[..8])
     }
 
-    /// Checks every value is in its valid range.
+    /// Checks every value is in its valid range (lengths in metres: the distances that place
+    /// the hand at most [`MAX_PLACEMENT`]).
     pub fn validate(&self) -> Result<(), SynthError> {
         let e = &self.energy;
         let o = &self.optim;
@@ -467,6 +472,22 @@ impl SynthConfig {
                 i.retreat_max, i.retreat_min
             )));
         }
+        // Distances the hand is placed or drawn by: at the hand's scale. Far beyond it the
+        // candidates start (or aim to end) nowhere near the object.
+        let placements = [
+            ("init.retreat_max", i.retreat_max),
+            ("init.sideways_jitter", i.sideways_jitter),
+            ("init.backoff_max", i.backoff_max),
+            ("energy.palm_distance", e.palm_distance),
+        ];
+        for (name, value) in placements {
+            if value > MAX_PLACEMENT {
+                return Err(SynthError::InvalidConfig(format!(
+                    "{name} = {value} m must be at most {MAX_PLACEMENT} m (a distance at the \
+                     hand's scale; the normalised object fits within 0.5 m)"
+                )));
+            }
+        }
         Ok(())
     }
 }
@@ -564,5 +585,24 @@ mod tests {
         let mut off = SynthConfig::default();
         off.init.backoff_max = 0.0;
         assert!(off.validate().is_ok());
+        // Distances that would place the hand kilometres (or 10^300 m) from the object.
+        type Field = fn(&mut SynthConfig) -> &mut f64;
+        let fields: [(&str, Field); 4] = [
+            ("retreat_max", |c| &mut c.init.retreat_max),
+            ("sideways_jitter", |c| &mut c.init.sideways_jitter),
+            ("backoff_max", |c| &mut c.init.backoff_max),
+            ("palm_distance", |c| &mut c.energy.palm_distance),
+        ];
+        for (name, field) in fields {
+            let mut at_most = SynthConfig::default();
+            *field(&mut at_most) = MAX_PLACEMENT;
+            assert!(at_most.validate().is_ok(), "{name} at the bound");
+            for value in [1.5, 1e300] {
+                let mut bad = SynthConfig::default();
+                *field(&mut bad) = value;
+                let err = bad.validate().expect_err(name).to_string();
+                assert!(err.contains(name) && err.contains("at most"), "{err}");
+            }
+        }
     }
 }
