@@ -384,9 +384,79 @@ impl ValidateConfig {
                 });
             }
         }
+        self.check_work()
+    }
+
+    /// Bounds on how much work one candidate may ask for, so that a configuration cannot make
+    /// a validator (a worker) run for days or allocate without end: each bound lies far beyond
+    /// the converged settings the documentation uses.
+    fn check_work(&self) -> Result<(), crate::ValidateError> {
+        let too_much = |field: &str, message: String| {
+            Err(crate::ValidateError::Config { field: field.to_owned(), message })
+        };
+        // Link samples grow with 1/spacing²: 143 000 for the palm alone at the default 1 mm.
+        if self.sample_spacing_mm < MIN_SAMPLE_SPACING_MM {
+            return too_much(
+                "sample_spacing_mm",
+                format!("must be at least {MIN_SAMPLE_SPACING_MM}, got {}", self.sample_spacing_mm),
+            );
+        }
+        let bounded = [
+            ("q1.pyramid_edges", self.q1.pyramid_edges, MAX_PYRAMID_EDGES),
+            ("sim.solver_iterations", self.sim.solver_iterations, MAX_SOLVER_ITERATIONS),
+            ("sim.pgs_iterations", self.sim.pgs_iterations, MAX_SOLVER_ITERATIONS),
+        ];
+        for (name, value, max) in bounded {
+            if value > max {
+                return too_much(name, format!("must be at most {max}, got {value}"));
+            }
+        }
+        let push_steps = self.sim.push_duration_s / self.sim.dt;
+        let closing_steps =
+            2.0 * self.sim.closing_waypoints as f64 * self.sim.steps_per_waypoint as f64;
+        for (name, steps) in
+            [("sim.push_duration_s", push_steps), ("sim.closing_waypoints", closing_steps)]
+        {
+            if steps > MAX_SIMULATION_STEPS {
+                return too_much(
+                    name,
+                    format!(
+                        "asks for {steps:.0} simulation steps, more than {MAX_SIMULATION_STEPS} \
+                         (with sim.dt = {} s)",
+                        self.sim.dt
+                    ),
+                );
+            }
+        }
+        // The pregrasp backs a fingertip out over at most three clearances.
+        let retreat_steps = 3.0 * self.pregrasp.clearance_mm / self.pregrasp.step_mm;
+        let opening_steps = self.pregrasp.max_opening_rad / self.pregrasp.step_rad;
+        for (name, steps) in
+            [("pregrasp.step_mm", retreat_steps), ("pregrasp.step_rad", opening_steps)]
+        {
+            if steps > MAX_PREGRASP_STEPS {
+                return too_much(
+                    name,
+                    format!("makes {steps:.0} pregrasp steps, more than {MAX_PREGRASP_STEPS}"),
+                );
+            }
+        }
         Ok(())
     }
 }
+
+/// Finest link sample spacing a configuration may ask for, millimetres (16× the default's
+/// samples).
+pub const MIN_SAMPLE_SPACING_MM: f64 = 0.25;
+/// Most friction-pyramid edges of Q1 (DexGraspBench uses 8).
+pub const MAX_PYRAMID_EDGES: usize = 64;
+/// Most substeps (`sim.solver_iterations`) and PGS iterations per substep (`sim.pgs_iterations`)
+/// each: the documented converged budget is 96 × 4.
+pub const MAX_SOLVER_ITERATIONS: usize = 1000;
+/// Most simulation steps of one push, and of the closing (the defaults: 500 and 200).
+pub const MAX_SIMULATION_STEPS: f64 = 1e6;
+/// Most steps of one digit's pregrasp (the default: 30 of 1 mm, or 20 of 0.05 rad).
+pub const MAX_PREGRASP_STEPS: f64 = 10_000.0;
 
 #[cfg(test)]
 mod tests {
@@ -425,5 +495,29 @@ mod tests {
         let mut config = ValidateConfig::default();
         config.sim.check_every_steps = 0;
         assert_eq!(rejected_field(&config).as_deref(), Some("sim.check_every_steps"));
+    }
+
+    #[test]
+    fn configurations_asking_for_unbounded_work_name_their_field() {
+        type Edit = fn(&mut ValidateConfig);
+        let cases: [(&str, Edit); 7] = [
+            ("sample_spacing_mm", |c| c.sample_spacing_mm = 1e-9),
+            ("q1.pyramid_edges", |c| c.q1.pyramid_edges = 100_000_000),
+            ("sim.solver_iterations", |c| c.sim.solver_iterations = 4_000_000_000),
+            ("sim.pgs_iterations", |c| c.sim.pgs_iterations = 1_000_000),
+            ("sim.push_duration_s", |c| c.sim.push_duration_s = 1e12),
+            ("sim.closing_waypoints", |c| c.sim.closing_waypoints = 1 << 40),
+            ("pregrasp.step_mm", |c| c.pregrasp.step_mm = 1e-12),
+        ];
+        for (field, edit) in cases {
+            let mut config = ValidateConfig::default();
+            edit(&mut config);
+            assert_eq!(rejected_field(&config).as_deref(), Some(field));
+        }
+        // The documented converged budget and a fine spacing stay usable.
+        let mut converged = ValidateConfig::default();
+        converged.sim.solver_iterations = 96;
+        converged.sample_spacing_mm = MIN_SAMPLE_SPACING_MM;
+        assert!(converged.check().is_ok());
     }
 }
