@@ -38,7 +38,10 @@ pub use error::MeshError;
 pub use load::{
     load_object, Format, LoadOptions, LoadedObject, Manifest, PartSource, SINGLE_PART_NAME,
 };
-pub use prepare::{normalisation, prepare, PrepareConfig, MAX_DIAGONAL, MIN_DIAGONAL};
+pub use prepare::{
+    normalisation, prepare, PrepareConfig, MAX_DIAGONAL, MAX_SAMPLES_PER_PART, MAX_SDF_NODES,
+    MIN_DIAGONAL,
+};
 pub use prepared::{
     ClosestPoint, ConvexPiece, Obb, Part, PartCategory, PreparedObject, SurfaceSample, Transform,
     PART_GRID_BAND,

@@ -20,6 +20,11 @@ pub const MIN_DIAGONAL: f64 = 0.20;
 /// Largest normalised bounding-box diagonal, m (DexGraspNet 3.0).
 pub const MAX_DIAGONAL: f64 = 0.50;
 
+/// Most signed-distance grid nodes a configuration may allow (`sdf_max_nodes`).
+pub const MAX_SDF_NODES: usize = 128_000_000;
+/// Most surface samples per part a configuration may ask for (`samples_per_part`).
+pub const MAX_SAMPLES_PER_PART: usize = 1_000_000;
+
 /// Settings of [`prepare`]. The defaults are the documented production values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -75,8 +80,19 @@ impl PrepareConfig {
         if !(self.sdf_margin.is_finite() && self.sdf_margin >= 0.05) {
             return bad(format!("sdf_margin must be >= 0.05 m, got {}", self.sdf_margin));
         }
-        if self.sdf_max_nodes < 8 {
-            return bad("sdf_max_nodes must be >= 8".into());
+        // Upper bounds keep a configuration from asking for memory without end: a grid of
+        // 128 M nodes is 1 GiB of values (16 × the default), 1 M samples per part 80 MB.
+        if !(8..=MAX_SDF_NODES).contains(&self.sdf_max_nodes) {
+            return bad(format!(
+                "sdf_max_nodes must be in 8..={MAX_SDF_NODES}, got {}",
+                self.sdf_max_nodes
+            ));
+        }
+        if !(1..=MAX_SAMPLES_PER_PART).contains(&self.samples_per_part) {
+            return bad(format!(
+                "samples_per_part must be in 1..={MAX_SAMPLES_PER_PART}, got {}",
+                self.samples_per_part
+            ));
         }
         if !(self.sdf_exact_band.is_finite() && self.sdf_exact_band >= 0.0) {
             return bad("sdf_exact_band must be >= 0".into());

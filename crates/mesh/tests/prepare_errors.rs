@@ -86,3 +86,19 @@ fn a_part_thinner_than_the_rebuild_voxels_is_named_when_lost() {
     );
     assert!(err.to_string().contains("remesh_resolution"), "{err}");
 }
+
+#[test]
+fn settings_asking_for_memory_without_end_are_refused_before_any_work() {
+    let solid = cuboid("box", Point3::origin(), Vector3::new(0.05, 0.03, 0.02));
+    let cases = [
+        PrepareConfig { sdf_max_nodes: 1 << 40, ..test_cfg() },
+        PrepareConfig { samples_per_part: 1 << 40, ..test_cfg() },
+        PrepareConfig { samples_per_part: 0, ..test_cfg() },
+    ];
+    for cfg in cases {
+        let err = prepared(solid.clone(), &cfg).unwrap_err();
+        assert!(matches!(err, MeshError::Config(_)), "{err}");
+    }
+    let at_most = PrepareConfig { sdf_max_nodes: dexgrasp_mesh::MAX_SDF_NODES, ..test_cfg() };
+    prepared(solid, &at_most).expect("the bounds themselves are allowed");
+}

@@ -357,6 +357,9 @@ pub const DEFAULT_INITS: u64 = 5000;
 /// Most back-off steps of one initial pose (`init.backoff_max / init.backoff_step`).
 pub const MAX_BACKOFF_STEPS: f64 = 1000.0;
 
+/// Most optimiser iterations per candidate a configuration may ask for (`optim.iterations`).
+pub const MAX_ITERATIONS: u32 = 100_000;
+
 /// Largest distance, metres, by which a configuration may place or draw the hand
 /// (`init.retreat_max`, `init.sideways_jitter`, `init.backoff_max`, `energy.palm_distance`).
 pub const MAX_PLACEMENT: f64 = 1.0;
@@ -472,6 +475,13 @@ impl SynthConfig {
                 i.retreat_max, i.retreat_min
             )));
         }
+        if o.iterations > MAX_ITERATIONS {
+            return Err(SynthError::InvalidConfig(format!(
+                "optim.iterations = {} must be at most {MAX_ITERATIONS} (the default is 700; one \
+                 candidate at the bound takes a few seconds)",
+                o.iterations
+            )));
+        }
         // Distances the hand is placed or drawn by: at the hand's scale. Far beyond it the
         // candidates start (or aim to end) nowhere near the object.
         let placements = [
@@ -585,6 +595,11 @@ mod tests {
         let mut off = SynthConfig::default();
         off.init.backoff_max = 0.0;
         assert!(off.validate().is_ok());
+        let mut long = SynthConfig::default();
+        long.optim.iterations = MAX_ITERATIONS;
+        assert!(long.validate().is_ok());
+        long.optim.iterations = u32::MAX;
+        assert!(long.validate().expect_err("4e9 iterations").to_string().contains("at most"));
         // Distances that would place the hand kilometres (or 10^300 m) from the object.
         type Field = fn(&mut SynthConfig) -> &mut f64;
         let fields: [(&str, Field); 4] = [
