@@ -158,6 +158,12 @@ pub enum MeshError {
         "the mesh has zero extent (hint: all vertices coincide; the file is probably corrupt)"
     )]
     ZeroExtent,
+    /// The mesh's extent is outside what can be normalised without overflow or underflow.
+    #[error("the mesh spans {extent:e} m along its longest side, outside the {min:e} to {max:e} m that can be normalised (hint: the coordinates are corrupt or in a wildly wrong unit)", min = crate::raw::MIN_EXTENT, max = crate::raw::MAX_EXTENT)]
+    ExtentOutOfRange {
+        /// The longest side of the bounding box, m (infinite when it overflows).
+        extent: f64,
+    },
     /// Convex decomposition needed more pieces than allowed.
     #[error("convex decomposition needs {count} pieces, more than the limit of {limit} (hint: the object is too intricate for simulation; simplify it or raise `max_convex_pieces`)")]
     TooManyConvexPieces {

@@ -118,10 +118,7 @@ impl PrepareConfig {
 /// bounding box at the origin.
 pub fn normalisation(mesh: &RawMesh, real_size: Option<f64>) -> Result<Transform, MeshError> {
     let (lo, hi) = mesh.bounds().ok_or(MeshError::NoFaces)?;
-    let diagonal = (hi - lo).norm();
-    if diagonal <= 0.0 || !diagonal.is_finite() {
-        return Err(MeshError::ZeroExtent);
-    }
+    let diagonal = crate::raw::checked_diagonal(&lo, &hi)?;
     let target = real_size.unwrap_or(diagonal).clamp(MIN_DIAGONAL, MAX_DIAGONAL);
     let scale = target / diagonal;
     let centre = nalgebra::center(&lo, &hi);

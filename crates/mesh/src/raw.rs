@@ -19,6 +19,30 @@ pub struct RawMesh {
     pub part_names: Vec<String>,
 }
 
+/// Shortest longest side of a bounding box that can be normalised, m. Below it, squared lengths
+/// and areas underflow (coordinates of 1e-300 m made every face look degenerate).
+pub const MIN_EXTENT: f64 = 1e-100;
+/// Longest side of a bounding box that can be normalised, m. Beyond it, squared lengths
+/// overflow (the diagonal of coordinates near 1e308 is infinite).
+pub const MAX_EXTENT: f64 = 1e100;
+
+/// The bounding-box diagonal of `[lo, hi]`: `ZeroExtent` when the box is a point,
+/// `ExtentOutOfRange` outside [`MIN_EXTENT`]..=[`MAX_EXTENT`].
+pub(crate) fn checked_diagonal(
+    lo: &Point3<f64>,
+    hi: &Point3<f64>,
+) -> Result<f64, crate::MeshError> {
+    let sides = hi - lo;
+    let extent = sides.amax();
+    if extent == 0.0 {
+        return Err(crate::MeshError::ZeroExtent);
+    }
+    if !(MIN_EXTENT..=MAX_EXTENT).contains(&extent) {
+        return Err(crate::MeshError::ExtentOutOfRange { extent });
+    }
+    Ok(sides.norm())
+}
+
 impl RawMesh {
     /// The three corners of face `f`.
     pub fn triangle(&self, f: usize) -> [Point3<f64>; 3] {

@@ -140,6 +140,25 @@ fn too_many_faces_and_vertices() {
 }
 
 #[test]
+fn extents_that_cannot_be_normalised_are_named_not_called_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let tetra_at = |s: &str| {
+        format!("v 0 0 0\nv {s} 0 0\nv 0 {s} 0\nv 0 0 {s}\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n")
+    };
+    // Coordinates near f64's limits: the diagonal overflows, or squared lengths underflow.
+    for (name, scale) in [("huge.obj", "1e308"), ("tiny.obj", "1e-300")] {
+        let err = load(&write(dir.path(), name, tetra_at(scale).as_bytes())).unwrap_err();
+        assert!(matches!(err, MeshError::ExtentOutOfRange { .. }), "{name}: {err}");
+        assert!(err.to_string().contains("wrong unit"), "{err}");
+    }
+    // A millimetre and a hundred metres are units, not corruption.
+    for (name, scale) in [("mm.obj", "1e-3"), ("big.obj", "100")] {
+        let obj = load(&write(dir.path(), name, tetra_at(scale).as_bytes())).unwrap();
+        assert_eq!(obj.mesh.faces.len(), 4, "{name}");
+    }
+}
+
+#[test]
 fn too_many_parts() {
     let dir = tempfile::tempdir().unwrap();
     // A closed tetrahedron with one group per face, as CAD exports often write them.

@@ -66,10 +66,7 @@ pub(crate) fn clean(soup: Soup) -> Result<(RawMesh, Vec<Repair>), MeshError> {
 
     // 2. Drop faces with repeated corners or (near-)zero area.
     let (lo, hi) = unique.iter().fold((unique[0], unique[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
-    let diag = (hi - lo).norm();
-    if diag <= 0.0 {
-        return Err(MeshError::ZeroExtent);
-    }
+    let diag = crate::raw::checked_diagonal(&lo, &hi)?;
     let min_area = DEGENERATE_AREA_FRACTION * diag * diag;
     let mut faces = Vec::with_capacity(soup.faces.len());
     let mut face_parts = Vec::with_capacity(soup.faces.len());
