@@ -66,11 +66,7 @@ impl ObjectOptions {
 
     /// Synthesis jobs per part and style (0 when `shard_size` is 0).
     pub fn shards(&self) -> u32 {
-        if self.shard_size == 0 {
-            0
-        } else {
-            self.inits_per_part.div_ceil(self.shard_size)
-        }
+        shard_count(self.inits_per_part, self.shard_size)
     }
 
     /// Checks that the options describe at least one synthesis job of a known style, and at most
@@ -87,20 +83,33 @@ impl ObjectOptions {
         if self.inits_per_part == 0 || self.shard_size == 0 {
             return Err(JobError::permanent("`inits_per_part` and `shard_size` must be ≥ 1"));
         }
-        if self.shards() > Self::MAX_SHARDS {
-            return Err(JobError::permanent(too_many_shards(self.shards())));
-        }
+        check_shards(self.inits_per_part, self.shard_size).map_err(JobError::permanent)?;
         Ok(())
     }
 }
 
-/// The message refusing options that split one part and style into `shards` jobs.
-pub fn too_many_shards(shards: u32) -> String {
-    format!(
-        "`inits_per_part` over `shard_size` makes {shards} synthesis jobs per part and style, more \
-         than {} (hint: raise `shard_size`)",
-        ObjectOptions::MAX_SHARDS
-    )
+/// Synthesis jobs `inits_per_part` initial poses make in shards of `shard_size` (0 when
+/// `shard_size` is 0).
+pub fn shard_count(inits_per_part: u32, shard_size: u32) -> u32 {
+    if shard_size == 0 {
+        0
+    } else {
+        inits_per_part.div_ceil(shard_size)
+    }
+}
+
+/// Refuses a split of one part and style into more than [`ObjectOptions::MAX_SHARDS`] jobs
+/// (the message says so); what both the upload and the prepare job check.
+pub fn check_shards(inits_per_part: u32, shard_size: u32) -> Result<(), String> {
+    let shards = shard_count(inits_per_part, shard_size);
+    if shards > ObjectOptions::MAX_SHARDS {
+        return Err(format!(
+            "`inits_per_part` over `shard_size` makes {shards} synthesis jobs per part and style, \
+             more than {} (hint: raise `shard_size`)",
+            ObjectOptions::MAX_SHARDS
+        ));
+    }
+    Ok(())
 }
 
 /// Input of a `prepare_object` job (what the upload enqueues).

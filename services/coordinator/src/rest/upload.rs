@@ -21,7 +21,7 @@ use std::path::{Component, Path as FsPath};
 use axum::extract::{Multipart, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
-use dexgrasp_pipeline::prepare::{load_uploaded, too_many_shards, ObjectOptions, UploadedParts};
+use dexgrasp_pipeline::prepare::{check_shards, load_uploaded, UploadedParts};
 use dexgrasp_pipeline::PipelineConfig;
 use dexgrasp_store::BatchOptions;
 use serde::Deserialize;
@@ -137,10 +137,7 @@ impl ManifestOptions {
                 bad("`inits_per_part`, `shard_size` and `max_attempts` must be ≥ 1".into()),
             );
         }
-        let shards = options.inits_per_part.div_ceil(options.shard_size);
-        if shards > ObjectOptions::MAX_SHARDS {
-            return Err(bad(too_many_shards(shards)));
-        }
+        check_shards(options.inits_per_part, options.shard_size).map_err(bad)?;
         if options.seed > i64::MAX as u64 {
             return Err(bad(format!("`seed` must be at most {}", i64::MAX)));
         }
