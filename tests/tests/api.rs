@@ -388,7 +388,9 @@ async fn every_filter_selects_exactly_the_matching_grasps() {
     assert_eq!(&one, first);
 
     // Malformed filter values and unknown parameters are 400s in the one error shape.
-    for bad in ["min_q1=abc", "object=not-a-uuid", "colour=red", "limit=0", "cursor=zzz"] {
+    for bad in
+        ["min_q1=abc", "object=not-a-uuid", "colour=red", "limit=0", "cursor=zzz", "part=%00"]
+    {
         let (status, body) = app.get(&format!("/v1/grasps?{bad}")).await;
         assert_eq!(status, 400, "{bad}: {body}");
         assert!(body["error"]["message"].as_str().is_some_and(|m| !m.is_empty()), "{bad}");

@@ -25,6 +25,13 @@ impl QueryPairs {
                 allowed.join(", ")
             )));
         }
+        // No stored name holds U+0000 (the database's text cannot), so such a value is a typo or
+        // an attack, not a filter that matches nothing.
+        if let Some((key, _)) = pairs.iter().find(|(_, v)| v.contains('\0')) {
+            return Err(ApiError::bad_request(format!(
+                "query parameter `{key}` contains a NUL character (%00)"
+            )));
+        }
         Ok(Self(pairs))
     }
 
