@@ -1,5 +1,7 @@
 //! Numerical checks against analytic shapes: OBBs, exact and grid signed distances, repair.
 
+mod common;
+
 use dexgrasp_mesh::shapes::{combine, cuboid, cylinder, sphere};
 use dexgrasp_mesh::{
     obb::fit_obb, prepare, topology, LoadedObject, PrepareConfig, PreparedObject, RawMesh,
@@ -229,12 +231,8 @@ fn the_part_distance_grid_measures_to_its_part_only() {
 #[test]
 fn hole_is_repaired_into_a_closed_surface() {
     let r = 0.1;
-    let mut ball = sphere("ball", Point3::origin(), r, 32, 64);
-    // Cut a hole: drop every face with a corner above z = 0.9 r.
-    let keep: Vec<usize> =
-        (0..ball.faces.len()).filter(|&f| ball.triangle(f).iter().all(|p| p.z < 0.9 * r)).collect();
-    ball.faces = keep.iter().map(|&f| ball.faces[f]).collect();
-    ball.face_parts = vec![0; ball.faces.len()];
+    // A hole: every face with a corner above z = 0.9 r dropped.
+    let ball = common::open_ball(r, 32, 64);
     assert!(!topology::is_watertight(&ball));
     let cfg = PrepareConfig { remesh_resolution: 64, sdf_spacing: 0.01, ..test_cfg() };
     let obj = prepare(loaded(ball), &cfg).unwrap();

@@ -1,7 +1,9 @@
 //! Geometry that loads but that no later stage could use is refused by `prepare` with its own
 //! error, naming the reason: a surface that encloses no volume, a part without surface.
 
-use dexgrasp_mesh::shapes::{combine, cuboid, sphere};
+mod common;
+
+use dexgrasp_mesh::shapes::{combine, cuboid};
 use dexgrasp_mesh::{prepare, topology, LoadedObject, MeshError, PrepareConfig, RawMesh};
 use nalgebra::{Point3, Vector3};
 
@@ -69,12 +71,7 @@ fn a_part_without_surface_is_refused_by_name() {
 fn a_part_thinner_than_the_rebuild_voxels_is_named_when_lost() {
     // An open ball (a hole at the top) needs the watertight rebuild; beside it a 20 µm cube,
     // far below the rebuild's voxel (~3 mm), cannot survive it.
-    let r = 0.05;
-    let mut ball = sphere("ball", Point3::origin(), r, 16, 32);
-    let keep: Vec<usize> =
-        (0..ball.faces.len()).filter(|&f| ball.triangle(f).iter().all(|p| p.z < 0.9 * r)).collect();
-    ball.faces = keep.iter().map(|&f| ball.faces[f]).collect();
-    ball.face_parts = vec![0; ball.faces.len()];
+    let ball = common::open_ball(0.05, 16, 32);
     let grain = cuboid("grain", Point3::new(0.0, 0.0, -0.08), Vector3::repeat(1e-5));
     let mesh = combine(&[ball, grain]);
     assert!(!topology::is_watertight(&mesh));
