@@ -257,6 +257,25 @@ pub struct SimConfig {
     /// direction holds), candidates that fail cost fewer pushes, and directions after the first
     /// failure are neither recorded nor counted.
     pub all_directions: bool,
+    /// A finger link that touches nothing falls asleep (rapier's sleeping: the solver skips it
+    /// and its joints) once it and the rest of its finger moved slower than
+    /// [`finger_sleep_speed_mm_s`](Self::finger_sleep_speed_mm_s) and turned slower than
+    /// [`finger_sleep_rad_s`](Self::finger_sleep_rad_s) for this long, seconds; the object
+    /// touching it wakes it. 0 never. With the palm fixed and the links colliding only with
+    /// the object, a finger that touches nothing cannot act on the object, so a free finger at
+    /// rest at its servo target costs solver work and changes nothing: in a pinch the ring and
+    /// little fingers, in many wraps the thumb or the little finger. The approximation is that
+    /// a sleeping finger stops where it is instead of creeping on below those speeds. On the
+    /// 672 candidates of `docs/validation.md`'s results table it changed no verdict, and the
+    /// validation took about 7 % less time (a quarter to a third less on the hammer handle's rows;
+    /// "Speed" there). The object never sleeps, and neither do the links of
+    /// [`Articulation::Multibody`] (rapier 0.31's multibody solver fails on sleeping links).
+    pub finger_sleep_after_s: f64,
+    /// Speed below which a finger link counts as at rest for
+    /// [`finger_sleep_after_s`](Self::finger_sleep_after_s), millimetres per second.
+    pub finger_sleep_speed_mm_s: f64,
+    /// Angular speed below which a finger link counts as at rest, radians per second.
+    pub finger_sleep_rad_s: f64,
 }
 
 impl Default for SimConfig {
@@ -289,6 +308,9 @@ impl Default for SimConfig {
             articulation: Articulation::Impulse,
             servo_time_constant_s: 0.02,
             pgs_iterations: 4,
+            finger_sleep_after_s: 0.04,
+            finger_sleep_speed_mm_s: 2.0,
+            finger_sleep_rad_s: 0.05,
         }
     }
 }
@@ -347,6 +369,9 @@ impl ValidateConfig {
             ("sim.joint_damping", self.sim.joint_damping),
             ("sim.joint_armature", self.sim.joint_armature),
             ("sim.gravity", self.sim.gravity),
+            ("sim.finger_sleep_after_s", self.sim.finger_sleep_after_s),
+            ("sim.finger_sleep_speed_mm_s", self.sim.finger_sleep_speed_mm_s),
+            ("sim.finger_sleep_rad_s", self.sim.finger_sleep_rad_s),
         ];
         for (name, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
@@ -495,6 +520,18 @@ mod tests {
         let mut config = ValidateConfig::default();
         config.sim.check_every_steps = 0;
         assert_eq!(rejected_field(&config).as_deref(), Some("sim.check_every_steps"));
+        for value in [-0.01, f64::NAN, f64::INFINITY] {
+            let mut config = ValidateConfig::default();
+            config.sim.finger_sleep_after_s = value;
+            assert_eq!(
+                rejected_field(&config).as_deref(),
+                Some("sim.finger_sleep_after_s"),
+                "{value}"
+            );
+        }
+        let mut never = ValidateConfig::default();
+        never.sim.finger_sleep_after_s = 0.0;
+        assert!(never.check().is_ok(), "0 turns sleeping off");
     }
 
     #[test]

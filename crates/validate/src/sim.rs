@@ -22,14 +22,17 @@
 //! * The object is one dynamic body made of its convex pieces, mass `object_mass_kg` spread
 //!   uniformly by volume, at rest at the identity (its normalised frame is the world).
 //! * Hand links collide with the object only (collision groups): hand–hand contacts are not
-//!   simulated; the static self-penetration check covers them at the grasp.
+//!   simulated; the static self-penetration check covers them at the grasp. With the palm fixed,
+//!   a finger touching nothing therefore cannot act on the object: once all of its links are at
+//!   rest they sleep (`finger_sleep_after_s`; the solver skips them) until the object touches
+//!   one. The object never sleeps.
 //! * No gravity anywhere. Closing: the motor targets move from the pregrasp to the grasp in
 //!   `closing_waypoints` linear waypoints of `steps_per_waypoint` steps, then to the squeeze the
 //!   same way. Then for each of ±x, ±y, ±z, from a **clone of the post-closing world**, a constant
 //!   force `m·g` along the direction acts on the object's centre of mass for `push_duration_s`.
-//!   The simulation is deterministic (fixed `dt`, fixed iterations, single-threaded, no
-//!   sleeping), so a clone of the closed world evolves exactly like re-running the closing from a
-//!   fresh start; the test `cloned_world_matches_fresh_start` checks the two are bit-identical.
+//!   The simulation is deterministic (fixed `dt`, fixed iterations, single-threaded; which free
+//!   finger links sleep, `finger_sleep_after_s`, is part of the cloned state), so a clone of the
+//!   closed world evolves exactly like re-running the closing from a fresh start; the test `cloned_world_matches_fresh_start` checks the two are bit-identical.
 //! * A direction passes when, relative to the object's pose before closing, its centre of mass
 //!   moved less than `max_translation_mm` and it turned less than `max_rotation_deg`.
 
@@ -199,7 +202,22 @@ impl World {
                 }
                 _ => builder,
             };
-            let body = builder.pose(link_poses[i]).can_sleep(false).build();
+            let mut body = builder.pose(link_poses[i]).can_sleep(false).build();
+            // Sleeping is for impulse joints only: rapier 0.31's multibody joint solver indexes
+            // out of bounds once a multibody link sleeps.
+            let sleeps = link.parent.is_some()
+                && config.finger_sleep_after_s > 0.0
+                && config.articulation == Articulation::Impulse;
+            if sleeps {
+                // rapier compares linear speeds in length units (`params.length_unit`).
+                *body.activation_mut() = RigidBodyActivation {
+                    normalized_linear_threshold: config.finger_sleep_speed_mm_s * 1e-3
+                        / params.length_unit,
+                    angular_threshold: config.finger_sleep_rad_s,
+                    time_until_sleep: config.finger_sleep_after_s,
+                    ..RigidBodyActivation::active()
+                };
+            }
             let handle = bodies.insert(body);
             for shape in &link.shapes {
                 let collider = ColliderBuilder::new(shape.shape.clone())
@@ -805,5 +823,56 @@ mod tests {
             assert!((outcome.translation_mm - 60.0).abs() < 1.0, "{name}: {outcome:?}");
             assert!(world.clone().push(Vector3::from(dir)).ok, "{name}: the held box passes");
         }
+    }
+
+    /// The finger links' bodies (every dynamic body but the object).
+    fn finger_bodies(world: &World) -> Vec<&RigidBody> {
+        world
+            .bodies
+            .iter()
+            .filter(|(h, b)| *h != world.object && b.is_dynamic())
+            .map(|(_, b)| b)
+            .collect()
+    }
+
+    /// Free fingers at rest fall asleep (and never with `finger_sleep_after_s = 0`), and the
+    /// object running into a sleeping finger wakes it: the object moves as it does with
+    /// sleeping off.
+    #[test]
+    fn resting_free_fingers_sleep_and_the_object_wakes_them() {
+        use crate::object::ObjectGeometry;
+        let (object, hand, palm) = crate::fixtures::holding_scene();
+        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
+        // The gripper held open (0.2 rad) around the box, touching nothing, for 0.3 s; then
+        // 2 N along +x drives the box into the +x finger, which it pushes aside.
+        let run = |config: &SimConfig| {
+            let open = [-0.2; 4];
+            let mut world = World::new(&hand, &sim_object, &palm, &open, config);
+            let mut pipeline = PhysicsPipeline::new();
+            world.set_targets(&open);
+            world.step(&mut pipeline, 75);
+            let asleep_before = finger_bodies(&world).iter().filter(|b| b.is_sleeping()).count();
+            let start = *world.bodies[world.object].translation();
+            world.bodies[world.object].add_force(Vector3::new(2.0, 0.0, 0.0), true);
+            let mut most_awake = 0;
+            for _ in 0..125 {
+                world.step(&mut pipeline, 1);
+                let awake = finger_bodies(&world).iter().filter(|b| !b.is_sleeping()).count();
+                most_awake = most_awake.max(awake);
+            }
+            let moved = world.bodies[world.object].translation() - start;
+            (asleep_before, most_awake, moved)
+        };
+        let links = hand.links.iter().filter(|l| l.parent.is_some()).count();
+        let (asleep, woken, moved) = run(&SimConfig::default());
+        assert_eq!(asleep, links, "every free finger link at rest sleeps");
+        assert!(woken >= 2, "the box woke the finger it ran into: {woken} links awake");
+        let never = SimConfig { finger_sleep_after_s: 0.0, ..SimConfig::default() };
+        let (asleep_never, _, moved_never) = run(&never);
+        assert_eq!(asleep_never, 0);
+        // Free, the box would have moved ½ · (2 N / 0.1 kg) · (0.5 s)² = 2.5 m along x; the
+        // finger deflects it (down and short of that), the same way whether it slept or not.
+        assert!(moved.x < 2.0 && moved.z < -0.01, "{moved:?}");
+        assert!((moved - moved_never).norm() < 1e-4, "{moved:?} vs {moved_never:?}");
     }
 }
