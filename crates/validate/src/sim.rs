@@ -322,8 +322,18 @@ impl World {
 
     /// Sets every joint's target to the hand configuration `target`.
     fn set_targets(&mut self, target: &[f64]) {
+        let before = self.targets.clone();
         for (t, (a, p)) in self.targets.iter_mut().zip(target.iter().zip(&self.pregrasp)) {
             *t = a - p;
+        }
+        // A sleeping finger whose target moves must follow it: wake the links of every joint
+        // whose target changed (the servo updates between steps do not wake anything).
+        for &(index, handle) in &self.joints {
+            if let DrivenJoint::Impulse(handle) = handle {
+                if self.targets[index] != before[index] {
+                    self.impulse_joints.get_mut(handle, true);
+                }
+            }
         }
         for &(index, handle) in &self.joints {
             let DrivenJoint::Multibody(handle) = handle else { continue };
@@ -833,6 +843,33 @@ mod tests {
             .filter(|(h, b)| *h != world.object && b.is_dynamic())
             .map(|(_, b)| b)
             .collect()
+    }
+
+    /// A sleeping finger follows a new target: the links of the free gripper, asleep at its
+    /// open pose, settle on the forward kinematics of the closed pose they are then driven to.
+    #[test]
+    fn a_sleeping_finger_wakes_for_a_new_target() {
+        use crate::object::ObjectGeometry;
+        let (object, hand, palm) = crate::fixtures::holding_scene();
+        let sim_object = SimObject::new("box", &object.convex_pieces(), 0.1).expect("box");
+        // Far from the box: the fingers touch nothing.
+        let away = Isometry3::translation(0.0, 0.0, 1.0) * palm;
+        let (open, closed) = ([-0.2; 4], [-0.1; 4]);
+        let mut world = World::new(&hand, &sim_object, &away, &open, &SimConfig::default());
+        let mut pipeline = PhysicsPipeline::new();
+        world.set_targets(&open);
+        world.step(&mut pipeline, 75);
+        assert!(finger_bodies(&world).iter().all(|b| b.is_sleeping()), "asleep at rest");
+        world.drive(&mut pipeline, &open, &closed);
+        world.step(&mut pipeline, 100);
+        let expected = hand.link_poses(&away, &closed);
+        let links: Vec<_> =
+            world.bodies.iter().filter(|(h, _)| *h != world.object).map(|(_, b)| b).collect();
+        assert_eq!(links.len(), expected.len());
+        for (body, pose) in links.iter().zip(&expected) {
+            let off = (body.position().translation.vector - pose.translation.vector).norm();
+            assert!(off < 5e-4, "a link settled {:.2} mm from its target pose", off * 1e3);
+        }
     }
 
     /// Free fingers at rest fall asleep (and never with `finger_sleep_after_s = 0`), and the
