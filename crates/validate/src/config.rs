@@ -261,15 +261,16 @@ pub struct SimConfig {
     /// and its joints) once it and the rest of its finger moved slower than
     /// [`finger_sleep_speed_mm_s`](Self::finger_sleep_speed_mm_s) and turned slower than
     /// [`finger_sleep_rad_s`](Self::finger_sleep_rad_s) for this long, seconds; the object
-    /// touching it or a new motor target wakes it. 0 never. With the palm fixed and the links colliding only with
-    /// the object, a finger that touches nothing cannot act on the object, so a free finger at
-    /// rest at its servo target costs solver work and changes nothing: in a pinch the ring and
-    /// little fingers, in many wraps the thumb or the little finger. The approximation is that
-    /// a sleeping finger stops where it is instead of creeping on below those speeds. On the
-    /// 672 candidates of `docs/validation.md`'s results table it changed no verdict, and the
-    /// validation took about 9 % less time (a quarter to a third less on the hammer handle's rows;
-    /// "Speed" there). The object never sleeps, and neither do the links of
-    /// [`Articulation::Multibody`] (rapier 0.31's multibody solver fails on sleeping links).
+    /// touching it or a new motor target wakes it. 0 never. With the palm fixed and the links
+    /// colliding only with the object, a finger that touches nothing cannot act on the object,
+    /// so a free finger at rest at its servo target costs solver work and changes nothing: in a
+    /// pinch the ring and little fingers, in many wraps the thumb or the little finger. The
+    /// approximation is that a sleeping finger stops where it is instead of creeping on below
+    /// those speeds. On the 672 candidates of `docs/validation.md`'s results table it changed
+    /// no verdict, and the validation took about 9 % less time (a quarter to a third less on
+    /// the hammer handle's rows; "Speed" there). The object never sleeps, and neither do the
+    /// links of [`Articulation::Multibody`] (rapier 0.31's multibody solver fails on sleeping
+    /// links).
     pub finger_sleep_after_s: f64,
     /// Speed below which a finger link counts as at rest for
     /// [`finger_sleep_after_s`](Self::finger_sleep_after_s), millimetres per second.

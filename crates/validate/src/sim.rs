@@ -32,7 +32,9 @@
 //!   force `m·g` along the direction acts on the object's centre of mass for `push_duration_s`.
 //!   The simulation is deterministic (fixed `dt`, fixed iterations, single-threaded; which free
 //!   finger links sleep, `finger_sleep_after_s`, is part of the cloned state), so a clone of the
-//!   closed world evolves exactly like re-running the closing from a fresh start; the test `cloned_world_matches_fresh_start` checks the two are bit-identical.
+//!   closed world evolves exactly like re-running the closing from a fresh start;
+//!   `tests/gripper.rs::a_fresh_re_simulation_reproduces_the_cloned_world_bit_for_bit` checks
+//!   the two are bit-identical.
 //! * A direction passes when, relative to the object's pose before closing, its centre of mass
 //!   moved less than `max_translation_mm` and it turned less than `max_rotation_deg`.
 
