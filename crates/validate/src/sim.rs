@@ -563,6 +563,22 @@ pub(crate) fn gravity_test(
 mod tests {
     use super::*;
 
+    /// Largest distance between a link body and its pose in `expected` (every link's, in link
+    /// order), metres. The link bodies were inserted first, in link order, and nothing was
+    /// removed, so the arena iterates them in that order.
+    fn farthest_link_from(world: &World, expected: &[Isometry3<f64>]) -> f64 {
+        let links: Vec<_> =
+            world.bodies.iter().filter(|(h, _)| *h != world.object).map(|(_, b)| b).collect();
+        assert_eq!(links.len(), expected.len());
+        links
+            .iter()
+            .zip(expected)
+            .map(|(body, pose)| {
+                (body.position().translation.vector - pose.translation.vector).norm()
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// The simulated fingers go where forward kinematics says: driving the motors from the
     /// pregrasp to a target and letting them settle (no contact, no gravity) puts every link
     /// body at the hand model's pose for that target. Catches a sign or frame error in the
@@ -599,17 +615,7 @@ mod tests {
             let mut pipeline = PhysicsPipeline::new();
             world.drive(&mut pipeline, &pregrasp, &target);
             world.step(&mut pipeline, 250);
-            let expected = hand.link_poses(&palm, &target);
-            // The link bodies were inserted first, in link order, and nothing was removed, so
-            // the arena iterates them in that order.
-            let links: Vec<_> =
-                world.bodies.iter().filter(|(h, _)| *h != world.object).map(|(_, b)| b).collect();
-            assert_eq!(links.len(), expected.len());
-            let mut worst: f64 = 0.0;
-            for (body, pose) in links.iter().zip(&expected) {
-                worst = worst
-                    .max((body.position().translation.vector - pose.translation.vector).norm());
-            }
+            let worst = farthest_link_from(&world, &hand.link_poses(&palm, &target));
             assert!(
                 worst < 5e-4,
                 "{articulation:?}: a link settled {:.2} mm from its FK pose",
@@ -864,14 +870,8 @@ mod tests {
         assert!(finger_bodies(&world).iter().all(|b| b.is_sleeping()), "asleep at rest");
         world.drive(&mut pipeline, &open, &closed);
         world.step(&mut pipeline, 100);
-        let expected = hand.link_poses(&away, &closed);
-        let links: Vec<_> =
-            world.bodies.iter().filter(|(h, _)| *h != world.object).map(|(_, b)| b).collect();
-        assert_eq!(links.len(), expected.len());
-        for (body, pose) in links.iter().zip(&expected) {
-            let off = (body.position().translation.vector - pose.translation.vector).norm();
-            assert!(off < 5e-4, "a link settled {:.2} mm from its target pose", off * 1e3);
-        }
+        let worst = farthest_link_from(&world, &hand.link_poses(&away, &closed));
+        assert!(worst < 5e-4, "a link settled {:.2} mm from its target pose", worst * 1e3);
     }
 
     /// Free fingers at rest fall asleep (and never with `finger_sleep_after_s = 0`), and the
