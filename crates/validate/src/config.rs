@@ -382,6 +382,20 @@ impl ValidateConfig {
                 });
             }
         }
+        // Sleeping is for links at rest: above these a finger moving to its target could be put
+        // to sleep mid-motion.
+        let at_rest = [
+            ("sim.finger_sleep_speed_mm_s", self.sim.finger_sleep_speed_mm_s, MAX_REST_SPEED_MM_S),
+            ("sim.finger_sleep_rad_s", self.sim.finger_sleep_rad_s, MAX_REST_RAD_S),
+        ];
+        for (name, value, max) in at_rest {
+            if value > max {
+                return Err(crate::ValidateError::Config {
+                    field: name.to_owned(),
+                    message: format!("must be at most {max} (a link at rest), got {value}"),
+                });
+            }
+        }
         let fractions = [
             ("sim.settle_margin", self.sim.settle_margin),
             ("sim.settle_near_margin", self.sim.settle_near_margin),
@@ -483,6 +497,12 @@ pub const MAX_SOLVER_ITERATIONS: usize = 1000;
 pub const MAX_SIMULATION_STEPS: f64 = 1e6;
 /// Most steps of one digit's pregrasp (the default: 30 of 1 mm, or 20 of 0.05 rad).
 pub const MAX_PREGRASP_STEPS: f64 = 10_000.0;
+/// Largest speed a finger link may have and still count as at rest for sleeping, millimetres per
+/// second (the default is 2).
+pub const MAX_REST_SPEED_MM_S: f64 = 100.0;
+/// Largest angular speed a finger link may have and still count as at rest, radians per second
+/// (the default is 0.05).
+pub const MAX_REST_RAD_S: f64 = 1.0;
 
 #[cfg(test)]
 mod tests {
@@ -533,6 +553,12 @@ mod tests {
         let mut never = ValidateConfig::default();
         never.sim.finger_sleep_after_s = 0.0;
         assert!(never.check().is_ok(), "0 turns sleeping off");
+        let mut moving = ValidateConfig::default();
+        moving.sim.finger_sleep_speed_mm_s = 1e300;
+        assert_eq!(rejected_field(&moving).as_deref(), Some("sim.finger_sleep_speed_mm_s"));
+        let mut turning = ValidateConfig::default();
+        turning.sim.finger_sleep_rad_s = 2.0;
+        assert_eq!(rejected_field(&turning).as_deref(), Some("sim.finger_sleep_rad_s"));
     }
 
     #[test]
