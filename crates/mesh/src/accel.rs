@@ -74,16 +74,13 @@ impl Accel {
 
     /// Signed distance (union of shells) with its witness point.
     pub(crate) fn signed_closest(&self, mesh: &RawMesh, p: &Point3<f64>) -> ClosestPoint {
-        match Far::of(p) {
-            Far::Near => self.signed_closest_near(mesh, p),
-            Far::Beyond { proxy, extra } => {
-                let mut cp = self.signed_closest_near(mesh, &proxy);
+        match query_point(p) {
+            Ok((q, extra)) => {
+                let mut cp = self.signed_closest_near(mesh, &q);
                 cp.signed_distance += extra;
                 cp
             }
-            Far::NotFinite(d) => {
-                ClosestPoint { point: *p, normal: Vector3::z(), part: 0, signed_distance: d }
-            }
+            Err(d) => ClosestPoint { point: *p, normal: Vector3::z(), part: 0, signed_distance: d },
         }
     }
 
@@ -134,10 +131,9 @@ impl Accel {
         part: usize,
     ) -> Option<ClosestPoint> {
         let (tm, faces) = self.parts.get(part)?.as_ref()?;
-        let (q, extra) = match Far::of(p) {
-            Far::Near => (*p, 0.0),
-            Far::Beyond { proxy, extra } => (proxy, extra),
-            Far::NotFinite(d) => {
+        let (q, extra) = match query_point(p) {
+            Ok(query) => query,
+            Err(d) => {
                 return Some(ClosestPoint {
                     point: *p,
                     normal: Vector3::z(),
@@ -158,10 +154,9 @@ impl Accel {
 
     /// Part of the face closest to `p` over the whole surface, and the unsigned distance.
     pub(crate) fn nearest_face_part(&self, mesh: &RawMesh, p: &Point3<f64>) -> (u32, f64) {
-        let (q, extra) = match Far::of(p) {
-            Far::Near => (*p, 0.0),
-            Far::Beyond { proxy, extra } => (proxy, extra),
-            Far::NotFinite(d) => return (0, d),
+        let (q, extra) = match query_point(p) {
+            Ok(query) => query,
+            Err(d) => return (0, d),
         };
         match &self.whole {
             Some(tm) => {
@@ -174,42 +169,33 @@ impl Accel {
 }
 
 /// Query points farther than this from the origin (any coordinate beyond it), metres, are
-/// answered from a proxy on the way to them (see [`Far`]). Prepared objects are centred at the
-/// origin and at most 0.5 m across.
+/// answered from a proxy on the way to them (see [`query_point`]). Prepared objects are centred
+/// at the origin and at most 0.5 m across.
 pub(crate) const FAR_QUERY: f64 = 1e6;
 
-/// Where a query point lies. parry's closest-point search over a mesh compares squared
-/// distances, which overflow for coordinates near 1e154 and lose every digit of the object's
-/// own size well before: it found no candidate and panicked. A point beyond [`FAR_QUERY`] is
-/// queried from the proxy where the segment from the origin to it crosses that distance, and
-/// the rest of the way is added: by the triangle inequality the result is at least the true
-/// distance and exceeds it by at most r²/`FAR_QUERY` for an object within r of the origin
-/// (below a micrometre for r = 1 m); the closest point is the proxy's.
-enum Far {
-    /// Within [`FAR_QUERY`]: queried as it is.
-    Near,
-    /// Beyond it: query `proxy`, add `extra` to the distance.
-    Beyond { proxy: Point3<f64>, extra: f64 },
-    /// A non-finite point: no query, this distance (infinite, or NaN for NaN).
-    NotFinite(f64),
-}
-
-impl Far {
-    fn of(p: &Point3<f64>) -> Far {
-        if p.coords.iter().any(|c| c.is_nan()) {
-            return Far::NotFinite(f64::NAN);
-        }
-        let largest = p.coords.amax();
-        if largest.is_infinite() {
-            return Far::NotFinite(f64::INFINITY);
-        }
-        if largest <= FAR_QUERY {
-            return Far::Near;
-        }
-        // |p| without overflow: scale by the largest coordinate first.
-        let unit = p.coords / largest;
-        let r = largest * unit.norm();
-        let proxy = Point3::from(unit.normalize() * FAR_QUERY);
-        Far::Beyond { proxy, extra: r - FAR_QUERY }
+/// The point to query in place of `p` and the distance to add to the answer, or `Err` with the
+/// answer itself for a non-finite point (infinite, or NaN for NaN).
+///
+/// parry's closest-point search over a mesh compares squared distances, which overflow for
+/// coordinates near 1e154 and lose every digit of the object's own size well before: it found
+/// no candidate and panicked. A point within [`FAR_QUERY`] is queried as it is; one beyond it
+/// from the proxy where the segment from the origin to it crosses that distance, with the rest
+/// of the way added: by the triangle inequality the result is at least the true distance and
+/// exceeds it by at most r²/`FAR_QUERY` for an object within r of the origin (below a
+/// micrometre for r = 1 m); the closest point is the proxy's.
+fn query_point(p: &Point3<f64>) -> Result<(Point3<f64>, f64), f64> {
+    if p.coords.iter().any(|c| c.is_nan()) {
+        return Err(f64::NAN);
     }
+    let largest = p.coords.amax();
+    if largest.is_infinite() {
+        return Err(f64::INFINITY);
+    }
+    if largest <= FAR_QUERY {
+        return Ok((*p, 0.0));
+    }
+    // |p| without overflow: scale by the largest coordinate first.
+    let unit = p.coords / largest;
+    let r = largest * unit.norm();
+    Ok((Point3::from(unit.normalize() * FAR_QUERY), r - FAR_QUERY))
 }
