@@ -208,6 +208,15 @@ pub struct SimConfig {
     /// The thresholds are checked every this many steps; a direction that already failed stops
     /// early (DexGraspBench checks every 50 steps and stops too).
     pub check_every_steps: usize,
+    /// How often a push asks whether the object has settled, in steps; it must divide
+    /// [`check_every_steps`](Self::check_every_steps). Each time it looks at the check intervals
+    /// (of `check_every_steps` steps) that end there, so a push that came to rest stops within
+    /// this many steps of it rather than at the next multiple of `check_every_steps`. The
+    /// thresholds and the intervals' length are the same whatever the stride; the object must
+    /// be within them of the interval's first pose at every stride of it, so a finer stride also
+    /// rejects a swing that turns back within an interval. Equal to `check_every_steps`, settled
+    /// pushes stop only at the threshold checks and are judged by the intervals' endpoints.
+    pub settle_every_steps: usize,
     /// A direction that has **settled** also stops early: when the object's centre of mass moved
     /// less than [`settle_translation_mm`](Self::settle_translation_mm) and it turned less than
     /// [`settle_rotation_deg`](Self::settle_rotation_deg) over each of the last this many check
@@ -299,6 +308,7 @@ impl Default for SimConfig {
             max_translation_mm: 50.0,
             max_rotation_deg: 15.0,
             check_every_steps: 50,
+            settle_every_steps: 10,
             settle_checks: 1,
             settle_translation_mm: 0.2,
             settle_rotation_deg: 0.2,
@@ -424,6 +434,15 @@ impl ValidateConfig {
                 });
             }
         }
+        let (stride, interval) = (self.sim.settle_every_steps, self.sim.check_every_steps);
+        if stride == 0 || interval % stride != 0 {
+            return Err(crate::ValidateError::Config {
+                field: "sim.settle_every_steps".to_owned(),
+                message: format!(
+                    "must divide sim.check_every_steps ({interval}) and be at least 1, got {stride}"
+                ),
+            });
+        }
         self.check_work()
     }
 
@@ -541,6 +560,19 @@ mod tests {
         let mut config = ValidateConfig::default();
         config.sim.check_every_steps = 0;
         assert_eq!(rejected_field(&config).as_deref(), Some("sim.check_every_steps"));
+        for stride in [0, 7, 60] {
+            let mut config = ValidateConfig::default();
+            config.sim.settle_every_steps = stride;
+            assert_eq!(
+                rejected_field(&config).as_deref(),
+                Some("sim.settle_every_steps"),
+                "{stride} does not divide {}",
+                config.sim.check_every_steps
+            );
+        }
+        let mut aligned = ValidateConfig::default();
+        aligned.sim.settle_every_steps = aligned.sim.check_every_steps;
+        assert!(aligned.check().is_ok(), "settling only at the threshold checks");
         for value in [-0.01, f64::NAN, f64::INFINITY] {
             let mut config = ValidateConfig::default();
             config.sim.finger_sleep_after_s = value;

@@ -38,7 +38,7 @@
 //! * A direction passes when, relative to the object's pose before closing, its centre of mass
 //!   moved less than `max_translation_mm` and it turned less than `max_rotation_deg`.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
@@ -442,10 +442,13 @@ impl World {
     fn object_motion_since(&self, from: &Isometry3<f64>) -> (f64, f64) {
         let body = &self.bodies[self.object];
         let now = if self.unstable { &self.object_last_finite } else { body.position() };
-        let com_in_body = body.mass_properties().local_mprops.local_com;
-        let moved = now * com_in_body - from * com_in_body;
-        let turned = from.rotation.inverse() * now.rotation;
-        (moved.norm() * 1e3, turned.angle().to_degrees())
+        self.object_motion_between(from, now)
+    }
+
+    /// Displacement of the object between its poses `from` and `to`, as [`motion_between`].
+    fn object_motion_between(&self, from: &Isometry3<f64>, to: &Isometry3<f64>) -> (f64, f64) {
+        let com_in_body = self.bodies[self.object].mass_properties().local_mprops.local_com;
+        motion_between(&com_in_body, from, to)
     }
 
     /// Whether a motion is finite and inside the pass thresholds.
@@ -458,43 +461,55 @@ impl World {
 
     /// Pushes the object along `direction` (unit) with its weight for the configured duration,
     /// stopping early once it has failed or settled ([`SimConfig::settle_checks`]).
+    ///
+    /// The thresholds are checked every [`SimConfig::check_every_steps`] steps. Whether the
+    /// object has settled is asked every [`SimConfig::settle_every_steps`] steps, of the check
+    /// intervals that end there (windows of `check_every_steps` that slide by
+    /// `settle_every_steps`): a push comes to rest at any multiple of `settle_every_steps` and
+    /// stops there, not only at the next multiple of `check_every_steps`.
     pub(crate) fn push(mut self, direction: Vector3<f64>) -> PushOutcome {
         let mut pipeline = PhysicsPipeline::new();
         let force = direction * (self.config.object_mass_kg * self.config.gravity);
         self.bodies[self.object].add_force(force, true);
         let total = (self.config.push_duration_s / self.config.dt).round() as usize;
         let interval = self.config.check_every_steps;
+        // `ValidateConfig::check` makes the stride divide the interval; the fallback keeps an
+        // unchecked config on whole intervals.
+        let stride = match self.config.settle_every_steps {
+            s if s > 0 && interval % s == 0 => s,
+            _ => interval,
+        };
+        let per_interval = interval / stride;
+        let windows = self.config.settle_checks.max(self.config.settle_near_checks);
+        // The object's poses at the last `windows` intervals' worth of strides, oldest first.
+        let mut poses = VecDeque::with_capacity(windows * per_interval + 1);
+        poses.push_back(*self.bodies[self.object].position());
         let mut done = 0;
-        let mut previous = *self.bodies[self.object].position();
-        let mut still = 0;
         let mut settled = None;
         // The closing alone may have carried the object out of bounds (the motion is measured
         // from its pose before closing): such a push fails before its first step.
         let (t, r) = self.object_motion();
         if !self.unstable && self.within_thresholds(t, r) {
             while done < total {
-                let chunk = interval.min(total - done);
+                let chunk = stride.min(total - done);
                 self.step(&mut pipeline, chunk);
                 done += chunk;
                 let (t, r) = self.object_motion();
-                if self.unstable || !self.within_thresholds(t, r) {
+                if self.unstable || (done % interval == 0 && !self.within_thresholds(t, r)) {
                     break;
                 }
                 if self.config.settle_checks == 0 {
                     continue;
                 }
-                // Motion over this interval: centre-of-mass travel and rotation (not the change
-                // of the distances from the start, which a circling object would keep constant).
-                let (step_mm, step_deg) = self.object_motion_since(&previous);
-                previous = *self.bodies[self.object].position();
-                if step_mm < self.config.settle_translation_mm
-                    && step_deg < self.config.settle_rotation_deg
-                {
-                    still += 1;
-                } else {
-                    still = 0;
+                if poses.len() == windows * per_interval + 1 {
+                    poses.pop_front();
                 }
-                // The motion at the push's end if it went on at this interval's rate.
+                poses.push_back(*self.bodies[self.object].position());
+                let com = self.bodies[self.object].mass_properties().local_mprops.local_com;
+                let limits = (self.config.settle_translation_mm, self.config.settle_rotation_deg);
+                let (still, last) = still_intervals(&poses, per_interval, windows, &com, limits);
+                let Some((step_mm, step_deg)) = last else { continue };
+                // The motion at the push's end if it went on at the newest interval's rate.
                 let intervals_left = (total - done) as f64 / interval as f64;
                 let end = (t + step_mm * intervals_left, r + step_deg * intervals_left);
                 let below = |fraction: f64| {
@@ -524,6 +539,52 @@ impl World {
             steps: done,
         }
     }
+}
+
+/// Displacement of a body between its poses `from` and `to`: travel of the point `com_in_body`
+/// (its centre of mass; mm) and rotation (deg).
+fn motion_between(
+    com_in_body: &Point3<f64>,
+    from: &Isometry3<f64>,
+    to: &Isometry3<f64>,
+) -> (f64, f64) {
+    let moved = to * com_in_body - from * com_in_body;
+    let turned = from.rotation.inverse() * to.rotation;
+    (moved.norm() * 1e3, turned.angle().to_degrees())
+}
+
+/// The consecutive still intervals that end at the newest of `poses` (a body's poses one stride
+/// apart, oldest first; an interval is `per_interval` strides), counted newest first up to
+/// `windows`, and the motion (mm, deg; [`motion_between`]) over the newest interval, `None`
+/// before a whole interval has passed.
+///
+/// Motion is the centre of mass's travel and the rotation, not the change of the distances from
+/// the push's start, which a circling object would keep constant. An interval is still when the
+/// body stayed within `limits` (mm, deg) of its pose at the interval's start at every stride of
+/// it, not only at its end: a slow swing that turns back within the interval is not at rest.
+fn still_intervals(
+    poses: &VecDeque<Isometry3<f64>>,
+    per_interval: usize,
+    windows: usize,
+    com_in_body: &Point3<f64>,
+    limits: (f64, f64),
+) -> (usize, Option<(f64, f64)>) {
+    let Some(newest) = poses.len().checked_sub(1) else { return (0, None) };
+    let within = |(mm, deg): (f64, f64)| mm < limits.0 && deg < limits.1;
+    let mut still = 0;
+    let mut last = None;
+    while still < windows && (still + 1) * per_interval <= newest {
+        let end = newest - still * per_interval;
+        let from = &poses[end - per_interval];
+        last.get_or_insert_with(|| motion_between(com_in_body, from, &poses[end]));
+        let at_rest = (end - per_interval + 1..=end)
+            .all(|k| within(motion_between(com_in_body, from, &poses[k])));
+        if !at_rest {
+            break;
+        }
+        still += 1;
+    }
+    (still, last)
 }
 
 /// Whether a body's pose and velocities are all finite.
@@ -732,6 +793,13 @@ mod tests {
         SimConfig { link_density: 1000.0, ..SimConfig::default() }
     }
 
+    /// How far the motion a settled push reports (extrapolated from the newest still interval)
+    /// may lie from its full push's on the gripper. Measured: 0.5–1.2 mm and −0.6–+0.7° with the
+    /// default stride, 0–0.9 mm and −0.1–+0.6° with the settle test asked only at the threshold
+    /// checks: a sliding test stops earlier in a slowing creep, whose rate then runs on longer.
+    const SETTLED_MM: f64 = 1.5;
+    const SETTLED_DEG: f64 = 1.0;
+
     /// A held object settles: with the settle stop (the default) the pushes of the gripper's box
     /// that come to rest end well before their 2 s, each with the verdict of the full push and
     /// nearly its final motion (extrapolated); a push that keeps creeping runs its duration.
@@ -754,15 +822,84 @@ mod tests {
                 // The extrapolation runs the last interval's travel on, in whatever direction:
                 // an upper estimate of a slowing creep.
                 assert!(
-                    (a.translation_mm - b.translation_mm).abs() < 1.0,
+                    (a.translation_mm - b.translation_mm).abs() < SETTLED_MM,
                     "{name}: {a:?} vs {b:?}"
                 );
-                assert!((a.rotation_deg - b.rotation_deg).abs() < 1.0, "{name}: {a:?} vs {b:?}");
+                assert!(
+                    (a.rotation_deg - b.rotation_deg).abs() < SETTLED_DEG,
+                    "{name}: {a:?} vs {b:?}"
+                );
             } else {
                 assert_eq!(a, b, "{name}: a push that never settled is the full push");
             }
         }
         assert!(early >= 3, "{early} of 6 pushes settled early");
+    }
+
+    /// Still intervals are counted from the newest back, each still at every stride of it: an
+    /// object at rest, one that moved before its last interval, a creep below the limits, a
+    /// swing that comes back to where the interval started (still by its endpoints alone) and a
+    /// turn.
+    #[test]
+    fn still_intervals_need_rest_at_every_stride() {
+        let at = |mm: &[f64]| -> VecDeque<Isometry3<f64>> {
+            mm.iter().map(|&x| Isometry3::translation(x * 1e-3, 0.0, 0.0)).collect()
+        };
+        let com = Point3::new(0.0, 0.01, 0.0);
+        let limits = (0.2, 0.2);
+        let count = |poses: &VecDeque<Isometry3<f64>>| still_intervals(poses, 5, 3, &com, limits);
+        assert_eq!(count(&at(&[0.0; 5])), (0, None), "less than an interval");
+        assert_eq!(count(&at(&[0.0; 16])), (3, Some((0.0, 0.0))), "at rest, up to `windows`");
+        let moved_before = [0.0, 0.3, 0.6, 0.9, 1.2, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5];
+        assert_eq!(count(&at(&moved_before)), (1, Some((0.0, 0.0))));
+        let creep: Vec<f64> = (0..16).map(|i| 0.03 * f64::from(i)).collect();
+        let (still, last) = count(&at(&creep));
+        assert_eq!(still, 3, "0.15 mm per interval is below the limit");
+        assert!((last.expect("an interval").0 - 0.15).abs() < 1e-9, "{last:?}");
+        let swing = [0.0, 0.25, 0.4, 0.4, 0.25, 0.0];
+        assert_eq!(count(&at(&swing)), (0, Some((0.0, 0.0))), "back where it started, not still");
+        let mut turning = at(&[0.0; 6]);
+        turning[5] = Isometry3::rotation(Vector3::z() * 0.3_f64.to_radians());
+        let (still, last) = count(&turning);
+        assert_eq!(still, 0);
+        let (mm, deg) = last.expect("an interval");
+        // The centre of mass, 1 cm off the origin, travels 10 mm · 0.3° in radians.
+        assert!((deg - 0.3).abs() < 1e-9 && (mm - 10.0 * 0.3_f64.to_radians()).abs() < 1e-6);
+    }
+
+    /// The settle test slides: asked every `settle_every_steps` of the check intervals ending
+    /// there, a push of the gripper that comes to rest stops at the first stride after a whole
+    /// still interval, no later than when asked only at the threshold checks (in general a finer
+    /// stride can also wait longer: it rejects swings that the endpoints miss), with the full
+    /// push's verdict and (within [`SETTLED_MM`] and [`SETTLED_DEG`]) its motion. Every early
+    /// stop follows at least one whole interval of the push.
+    #[test]
+    fn the_settle_test_slides_by_its_stride() {
+        let sliding = settle_test_config();
+        assert!(sliding.settle_every_steps < sliding.check_every_steps, "the default slides");
+        let aligned =
+            SimConfig { settle_every_steps: sliding.check_every_steps, ..sliding.clone() };
+        let full = SimConfig { settle_checks: 0, ..sliding.clone() };
+        let total = (full.push_duration_s / full.dt).round() as usize;
+        let pushes = gripper_pushes(&sliding);
+        let mut sooner = 0;
+        for (i, ((s, a), f)) in
+            pushes.iter().zip(&gripper_pushes(&aligned)).zip(&gripper_pushes(&full)).enumerate()
+        {
+            let name = DIRECTIONS[i].0;
+            assert_eq!((s.ok, a.ok), (f.ok, f.ok), "{name}: {s:?} / {a:?} / full {f:?}");
+            assert!(s.steps <= a.steps, "{name}: sliding {s:?} after aligned {a:?}");
+            assert_eq!(a.steps % sliding.check_every_steps, 0, "{name}: {a:?}");
+            assert_eq!(s.steps % sliding.settle_every_steps, 0, "{name}: {s:?}");
+            if s.steps < total {
+                assert!(s.steps >= sliding.check_every_steps, "{name}: {s:?}");
+                let (mm, deg) =
+                    (s.translation_mm - f.translation_mm, s.rotation_deg - f.rotation_deg);
+                assert!(mm.abs() < SETTLED_MM && deg.abs() < SETTLED_DEG, "{name}: {s:?} {f:?}");
+            }
+            sooner += usize::from(s.steps < a.steps);
+        }
+        assert!(sooner >= 1, "no push settled sooner: {pushes:?}");
     }
 
     /// A push whose extrapolated motion ends near a threshold settles only after a longer rest:
