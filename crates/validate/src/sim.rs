@@ -435,20 +435,14 @@ impl World {
     /// Object displacement since the start: centre-of-mass translation (mm) and rotation (deg).
     /// After a numerical failure, the displacement at the last finite state.
     pub(crate) fn object_motion(&self) -> (f64, f64) {
-        self.object_motion_since(&self.object_start)
-    }
-
-    /// Object displacement from the pose `from` to its current pose, as [`Self::object_motion`].
-    fn object_motion_since(&self, from: &Isometry3<f64>) -> (f64, f64) {
         let body = &self.bodies[self.object];
         let now = if self.unstable { &self.object_last_finite } else { body.position() };
-        self.object_motion_between(from, now)
+        motion_between(&self.object_com_in_body(), &self.object_start, now)
     }
 
-    /// Displacement of the object between its poses `from` and `to`, as [`motion_between`].
-    fn object_motion_between(&self, from: &Isometry3<f64>, to: &Isometry3<f64>) -> (f64, f64) {
-        let com_in_body = self.bodies[self.object].mass_properties().local_mprops.local_com;
-        motion_between(&com_in_body, from, to)
+    /// The object's centre of mass in its body frame.
+    fn object_com_in_body(&self) -> Point3<f64> {
+        self.bodies[self.object].mass_properties().local_mprops.local_com
     }
 
     /// Whether a motion is finite and inside the pass thresholds.
@@ -483,6 +477,8 @@ impl World {
         let windows = self.config.settle_checks.max(self.config.settle_near_checks);
         // The object's poses at the last `windows` intervals' worth of strides, oldest first.
         let mut poses = VecDeque::with_capacity(windows * per_interval + 1);
+        let com = self.object_com_in_body();
+        let limits = (self.config.settle_translation_mm, self.config.settle_rotation_deg);
         poses.push_back(*self.bodies[self.object].position());
         let mut done = 0;
         let mut settled = None;
@@ -505,8 +501,6 @@ impl World {
                     poses.pop_front();
                 }
                 poses.push_back(*self.bodies[self.object].position());
-                let com = self.bodies[self.object].mass_properties().local_mprops.local_com;
-                let limits = (self.config.settle_translation_mm, self.config.settle_rotation_deg);
                 let (still, last) = still_intervals(&poses, per_interval, windows, &com, limits);
                 let Some((step_mm, step_deg)) = last else { continue };
                 // The motion at the push's end if it went on at the newest interval's rate.
