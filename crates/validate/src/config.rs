@@ -534,23 +534,29 @@ mod tests {
         }
     }
 
+    /// Asserts that each of `values`, set by `set` on the default simulation settings, is
+    /// rejected with `field` named.
+    fn assert_rejected<T: Copy + std::fmt::Debug>(
+        field: &str,
+        values: &[T],
+        set: fn(&mut SimConfig, T),
+    ) {
+        for &value in values {
+            let mut config = ValidateConfig::default();
+            set(&mut config.sim, value);
+            assert_eq!(rejected_field(&config).as_deref(), Some(field), "{value:?}");
+        }
+    }
+
     #[test]
     fn the_defaults_pass_and_unusable_values_name_their_field() {
         assert!(ValidateConfig::default().check().is_ok());
-        for margin in [0.0, -0.5, 1.5, f64::NAN] {
-            let mut config = ValidateConfig::default();
-            config.sim.settle_margin = margin;
-            assert_eq!(rejected_field(&config).as_deref(), Some("sim.settle_margin"), "{margin}");
-        }
-        for near in [0.0, 1.01, f64::NAN] {
-            let mut config = ValidateConfig::default();
-            config.sim.settle_near_margin = near;
-            assert_eq!(
-                rejected_field(&config).as_deref(),
-                Some("sim.settle_near_margin"),
-                "{near}"
-            );
-        }
+        assert_rejected("sim.settle_margin", &[0.0, -0.5, 1.5, f64::NAN], |s, v| {
+            s.settle_margin = v
+        });
+        assert_rejected("sim.settle_near_margin", &[0.0, 1.01, f64::NAN], |s, v| {
+            s.settle_near_margin = v
+        });
         let mut whole = ValidateConfig::default();
         whole.sim.settle_margin = 1.0;
         assert!(whole.check().is_ok(), "a near band below the margin is empty, not an error");
@@ -560,28 +566,14 @@ mod tests {
         let mut config = ValidateConfig::default();
         config.sim.check_every_steps = 0;
         assert_eq!(rejected_field(&config).as_deref(), Some("sim.check_every_steps"));
-        for stride in [0, 7, 60] {
-            let mut config = ValidateConfig::default();
-            config.sim.settle_every_steps = stride;
-            assert_eq!(
-                rejected_field(&config).as_deref(),
-                Some("sim.settle_every_steps"),
-                "{stride} does not divide {}",
-                config.sim.check_every_steps
-            );
-        }
+        // 7 and 60 do not divide the 50-step check interval.
+        assert_rejected("sim.settle_every_steps", &[0, 7, 60], |s, v| s.settle_every_steps = v);
         let mut aligned = ValidateConfig::default();
         aligned.sim.settle_every_steps = aligned.sim.check_every_steps;
         assert!(aligned.check().is_ok(), "settling only at the threshold checks");
-        for value in [-0.01, f64::NAN, f64::INFINITY] {
-            let mut config = ValidateConfig::default();
-            config.sim.finger_sleep_after_s = value;
-            assert_eq!(
-                rejected_field(&config).as_deref(),
-                Some("sim.finger_sleep_after_s"),
-                "{value}"
-            );
-        }
+        assert_rejected("sim.finger_sleep_after_s", &[-0.01, f64::NAN, f64::INFINITY], |s, v| {
+            s.finger_sleep_after_s = v
+        });
         let mut never = ValidateConfig::default();
         never.sim.finger_sleep_after_s = 0.0;
         assert!(never.check().is_ok(), "0 turns sleeping off");
