@@ -30,6 +30,7 @@
 //!   `closing_waypoints` linear waypoints of `steps_per_waypoint` steps, then to the squeeze the
 //!   same way. Then for each of ±x, ±y, ±z, from a **clone of the post-closing world**, a constant
 //!   force `m·g` along the direction acts on the object's centre of mass for `push_duration_s`.
+//!   The six pushes are independent and run as parallel tasks ([`gravity_test`]).
 //!   The simulation is deterministic (fixed `dt`, fixed iterations, single-threaded; which free
 //!   finger links sleep, `finger_sleep_after_s`, is part of the cloned state), so a clone of the
 //!   closed world evolves exactly like re-running the closing from a fresh start;
@@ -39,9 +40,11 @@
 //!   moved less than `max_translation_mm` and it turned less than `max_rotation_deg`.
 
 use std::collections::{BTreeMap, VecDeque};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
+use rayon::prelude::*;
 
 use crate::config::{Articulation, SimConfig};
 use crate::hand_spec::HandSpec;
@@ -461,7 +464,22 @@ impl World {
     /// intervals that end there (windows of `check_every_steps` that slide by
     /// `settle_every_steps`): a push comes to rest at any multiple of `settle_every_steps` and
     /// stops there, not only at the next multiple of `check_every_steps`.
-    pub(crate) fn push(mut self, direction: Vector3<f64>) -> PushOutcome {
+    pub(crate) fn push(self, direction: Vector3<f64>) -> PushOutcome {
+        // A push that is never abandoned runs to its verdict.
+        self.push_unless(direction, || false).expect("an uncancelled push has an outcome")
+    }
+
+    /// [`World::push`], abandoned (`None`) as soon as `abandon` says so; it is asked before the
+    /// first step and after every [`SimConfig::settle_every_steps`] steps. Abandoning only
+    /// discards work: a push that is not abandoned gives exactly [`World::push`]'s outcome.
+    pub(crate) fn push_unless(
+        mut self,
+        direction: Vector3<f64>,
+        abandon: impl Fn() -> bool,
+    ) -> Option<PushOutcome> {
+        if abandon() {
+            return None;
+        }
         let mut pipeline = PhysicsPipeline::new();
         let force = direction * (self.config.object_mass_kg * self.config.gravity);
         self.bodies[self.object].add_force(force, true);
@@ -490,6 +508,9 @@ impl World {
                 let chunk = stride.min(total - done);
                 self.step(&mut pipeline, chunk);
                 done += chunk;
+                if abandon() {
+                    return None;
+                }
                 let (t, r) = self.object_motion();
                 if self.unstable || (done % interval == 0 && !self.within_thresholds(t, r)) {
                     break;
@@ -525,13 +546,13 @@ impl World {
         }
         // A settled push reports the motion extrapolated to its end, not the motion so far.
         let (translation_mm, rotation_deg) = settled.unwrap_or_else(|| self.object_motion());
-        PushOutcome {
+        Some(PushOutcome {
             ok: !self.unstable && self.within_thresholds(translation_mm, rotation_deg),
             unstable: self.unstable,
             translation_mm,
             rotation_deg,
             steps: done,
-        }
+        })
     }
 }
 
@@ -592,6 +613,15 @@ fn finite_state(body: &RigidBody) -> bool {
 
 /// Runs the whole gravity test: closing, then each direction from a clone of the closed world.
 /// With `config.all_directions == false`, stops after the first failed direction.
+///
+/// The directions are independent (each starts from its own clone, and a clone evolves the same
+/// on any thread), so they run as parallel tasks on rayon's pool: a thread with nothing else to
+/// do takes the later directions while this one simulates the first. In the first-failure mode
+/// a direction is abandoned as soon as an earlier one has failed, and the outcomes are read in
+/// [`DIRECTIONS`] order up to the first failure, so the result is the sequential loop's whatever
+/// the thread count or timing; on one thread the directions run in order and none is abandoned
+/// after it started. Only the work spent on directions after the first failure, when another
+/// thread was free to start them, is extra.
 pub(crate) fn gravity_test(
     hand: &HandSpec,
     object: &SimObject,
@@ -603,11 +633,35 @@ pub(crate) fn gravity_test(
 ) -> BTreeMap<String, PushOutcome> {
     let mut world = World::new(hand, object, palm_in_object, pregrasp, config);
     world.close(grasp, squeeze);
+    // The index of the earliest direction known to have failed (first-failure mode only).
+    let first_failed = AtomicUsize::new(usize::MAX);
+    let outcomes: Vec<Option<PushOutcome>> = DIRECTIONS
+        .par_iter()
+        .enumerate()
+        .map(|(i, (_, dir))| {
+            let abandon = || !config.all_directions && first_failed.load(Ordering::Relaxed) < i;
+            let outcome = world.clone().push_unless(Vector3::from(*dir), abandon)?;
+            if !outcome.ok {
+                first_failed.fetch_min(i, Ordering::Relaxed);
+            }
+            Some(outcome)
+        })
+        .collect();
+    directions_until_failure(outcomes, config.all_directions)
+}
+
+/// The pushes' outcomes by direction name, in [`DIRECTIONS`] order, up to and including the
+/// first failure unless `all_directions`. Every direction before the first failure has an
+/// outcome (it is abandoned only after an earlier failure).
+fn directions_until_failure(
+    outcomes: Vec<Option<PushOutcome>>,
+    all_directions: bool,
+) -> BTreeMap<String, PushOutcome> {
     let mut results = BTreeMap::new();
-    for (name, dir) in DIRECTIONS {
-        let outcome = world.clone().push(Vector3::from(dir));
-        results.insert(name.to_owned(), outcome);
-        if !outcome.ok && !config.all_directions {
+    for ((name, _), outcome) in DIRECTIONS.iter().zip(outcomes) {
+        let Some(outcome) = outcome else { break };
+        results.insert((*name).to_owned(), outcome);
+        if !outcome.ok && !all_directions {
             break;
         }
     }
@@ -928,6 +982,39 @@ mod tests {
         }
         let loose = gripper_pushes(&SimConfig { settle_margin: 1.0, ..tight });
         assert!(loose.iter().any(|p| p.steps < near_checks * interval), "{loose:?}");
+    }
+
+    /// The directions run as parallel tasks, yet the test reports what the sequential loop
+    /// does, on any number of threads: the directions in order up to the first failure, each
+    /// with the outcome it has when all six are simulated. The gripper holds a 0.3 kg box
+    /// against ±x and fails −y, the third direction, so the later three are either abandoned or
+    /// simulated and dropped.
+    #[test]
+    fn parallel_directions_report_the_sequential_loops_outcomes() {
+        use crate::object::ObjectGeometry;
+        let (object, hand, palm) = crate::fixtures::holding_scene();
+        let mass = 0.3;
+        let sim_object = SimObject::new("box", &object.convex_pieces(), mass).expect("box");
+        let config = SimConfig { object_mass_kg: mass, ..SimConfig::default() };
+        let run = |config: &SimConfig| {
+            gravity_test(&hand, &sim_object, &palm, &[-0.2; 4], &[0.0; 4], &[0.2; 4], config)
+        };
+        let all = run(&SimConfig { all_directions: true, ..config.clone() });
+        assert_eq!(all.len(), 6);
+        let mut expected = BTreeMap::new();
+        for (name, _) in DIRECTIONS {
+            expected.insert(name.to_owned(), all[name]);
+            if !all[name].ok {
+                break;
+            }
+        }
+        let order: Vec<bool> = DIRECTIONS.iter().map(|(name, _)| all[*name].ok).collect();
+        assert_eq!(&order[..3], [true, true, false], "the scene fails its third direction");
+        for threads in [1, 2, 4] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let first_failure = pool.install(|| run(&config));
+            assert_eq!(first_failure, expected, "{threads} threads");
+        }
     }
 
     /// A simulation that fails numerically fails the push instead of panicking: with a
