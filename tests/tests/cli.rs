@@ -483,3 +483,113 @@ fn validate_takes_a_configuration_file_and_refuses_a_bad_one_before_any_work() {
     let stderr = failure(&strs(&validate(Some(&missing), &dir.path().join("m.jsonl"))));
     assert!(stderr.contains("missing.json"), "{stderr}");
 }
+
+/// `dexgrasp bench` runs the same pipeline as `dexgrasp synth --validate` at default settings:
+/// its valid grasps per row are those of `synth --validate` on the bundled manifest of the same
+/// object with the same seed and initial poses, whatever the thread count, and its figures add
+/// up. Bad rows fail before any work and write nothing.
+#[test]
+fn bench_times_the_pipeline_that_synth_with_validate_runs() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let figures = |threads: &str| -> Value {
+        let json = dir.path().join(format!("bench_{threads}.json"));
+        let args = [
+            "bench",
+            "--inits",
+            "4",
+            "--seed",
+            "3",
+            "--threads",
+            threads,
+            "--row",
+            "bottle/body/pinch",
+            "--row",
+            "hammer/handle/wrap",
+            "--json",
+            path(&json),
+        ];
+        let out = run(&args, None);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(stdout.contains("validated/s") && stdout.lines().count() == 6, "{stdout}");
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("figures")).expect("JSON")
+    };
+    let two = figures("2");
+    let one = figures("1");
+    assert_eq!(two["threads"], 2);
+    assert_eq!(one["threads"], 1);
+    let rows = two["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 2);
+    let mut valid_sum = 0;
+    for (row, single) in rows.iter().zip(one["rows"].as_array().expect("rows")) {
+        assert_eq!(row["candidates"], 4, "{row}");
+        assert_eq!(row["valid"], single["valid"], "thread count changed the grasps: {row}");
+        assert_eq!(row["mean_pen_mm"], single["mean_pen_mm"]);
+        assert!(row["synth_s"].as_f64().is_some_and(|s| s > 0.0), "{row}");
+        assert!(row["validate_s"].as_f64().is_some_and(|s| s > 0.0), "{row}");
+        valid_sum += row["valid"].as_u64().expect("valid count");
+
+        // The same row through `synth --validate` on the bundled manifest.
+        let (object, part, style) = (
+            row["object"].as_str().unwrap(),
+            row["part"].as_str().unwrap(),
+            row["style"].as_str().unwrap(),
+        );
+        let out = dir.path().join(format!("{object}_{part}_{style}.jsonl"));
+        let manifest = example(object);
+        let result = run(
+            &[
+                "synth",
+                path(&manifest),
+                "--part",
+                part,
+                "--style",
+                style,
+                "--inits",
+                "4",
+                "--seed",
+                "3",
+                "--validate",
+                "--out",
+                path(&out),
+            ],
+            None,
+        );
+        assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+        let pens: Vec<f64> = std::fs::read_to_string(&out)
+            .expect("records")
+            .lines()
+            .map(|l| serde_json::from_str::<Value>(l).expect("record"))
+            .filter(|r| r["validation"]["valid"] == true)
+            .map(|r| r["validation"]["pen_mm"].as_f64().expect("pen_mm"))
+            .collect();
+        assert_eq!(row["valid"], pens.len(), "{object} {part} {style}: bench and synth --validate");
+        if let Some(mean) = row["mean_pen_mm"].as_f64() {
+            let expected = pens.iter().sum::<f64>() / pens.len() as f64;
+            assert!(
+                (mean - expected).abs() < 1e-9,
+                "{object} {part} {style}: {mean} vs {expected}"
+            );
+        }
+    }
+    assert!(valid_sum > 0, "no valid grasp in either row: {two}");
+    assert_eq!(two["total"]["candidates"], 8);
+    assert_eq!(two["total"]["valid"], valid_sum);
+    let total_s = two["total"]["validate_s"].as_f64().unwrap();
+    let rate = two["validated_per_s"].as_f64().unwrap();
+    assert!((rate * total_s - 8.0).abs() < 1e-6, "{rate}/s over {total_s} s for 8 candidates");
+
+    let json = dir.path().join("refused.json");
+    for (row, message) in [
+        ("cup/body/wrap", "no example object `cup`"),
+        ("mug/lid/wrap", "has no part `lid`"),
+        ("mug/body/grab", "unknown style `grab`"),
+        ("mug", "expected OBJECT/PART/STYLE"),
+    ] {
+        let stderr = failure(&["bench", "--row", row, "--json", path(&json)]);
+        assert!(stderr.contains(message), "{row}: {stderr}");
+        assert!(!json.exists(), "{row}: a refused run wrote figures");
+    }
+    let stderr = failure(&["bench", "--inits", "0"]);
+    assert!(stderr.contains("--inits must be between 1"), "{stderr}");
+}

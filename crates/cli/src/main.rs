@@ -32,6 +32,8 @@ enum Command {
     Synth(cmd::synth::Args),
     /// Validate candidate grasps physically; write metrics and captions.
     Validate(cmd::validate::Args),
+    /// Time synthesis and validation on the built-in example objects.
+    Bench(cmd::bench::Args),
     /// Run the coordinator (scheduler, worker gRPC, REST API).
     Coordinator(cmd::coordinator::Args),
     /// Run a stateless worker that leases jobs from a coordinator.
@@ -54,6 +56,7 @@ fn main() -> std::process::ExitCode {
         Command::Hand(args) => cmd::hand::run(args),
         Command::Synth(args) => cmd::synth::run(args),
         Command::Validate(args) => cmd::validate::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
         Command::Coordinator(args) => cmd::coordinator::run(args),
         Command::Worker(args) => cmd::worker::run(args),
         Command::Submit(args) => cmd::submit::run(args),

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod bench;
 pub mod coordinator;
 pub mod export;
 pub mod grasps;
