@@ -57,7 +57,26 @@ fn records(c: &mut Criterion) {
         })
     });
     group.finish();
+
+    // A page as `GET /v1/grasps` writes it: 100 records into a buffer of its own, allocated for
+    // the page (sized for candidate records, so it grows), then dropped.
+    let mut group = c.benchmark_group("page");
+    group.throughput(Throughput::Elements(PAGE as u64));
+    group.bench_function("write_json_100", |b| {
+        b.iter(|| {
+            let mut page = Vec::with_capacity(64 + PAGE * 512);
+            for _ in 0..PAGE {
+                packed::write_json(black_box(&bytes), &mut page).unwrap();
+                page.push(b',');
+            }
+            page.len()
+        })
+    });
+    group.finish();
 }
+
+/// Records per page in the `page` group (the API's default page size).
+const PAGE: usize = 100;
 
 criterion_group!(benches, records);
 criterion_main!(benches);
