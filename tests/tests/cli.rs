@@ -527,6 +527,14 @@ fn bench_times_the_pipeline_that_synth_with_validate_runs() {
         assert_eq!(row["mean_pen_mm"], single["mean_pen_mm"]);
         assert!(row["synth_s"].as_f64().is_some_and(|s| s > 0.0), "{row}");
         assert!(row["validate_s"].as_f64().is_some_and(|s| s > 0.0), "{row}");
+        // Every candidate is valid or rejected for at least one reason.
+        let rejected: u64 = row["rejections"]
+            .as_object()
+            .expect("rejections")
+            .values()
+            .map(|n| n.as_u64().expect("count"))
+            .sum();
+        assert!(rejected + row["valid"].as_u64().unwrap() >= 4, "{row}");
         valid_sum += row["valid"].as_u64().expect("valid count");
 
         // The same row through `synth --validate` on the bundled manifest.

@@ -12,6 +12,7 @@
 //! are a function of the rows, `--inits` and `--seed` alone; the times are this machine's, and
 //! the host line says which machine that is.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -73,6 +74,8 @@ pub struct RowFigures {
     pub mean_pen_mm: Option<f64>,
     /// Mean self-penetration of the valid grasps, mm.
     pub mean_spen_mm: Option<f64>,
+    /// Rejection counts by reason code, as the validation report gives them.
+    pub rejections: BTreeMap<String, usize>,
 }
 
 impl RowFigures {
@@ -247,6 +250,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             valid: report.total.valid,
             mean_pen_mm: report.total.mean_pen_mm,
             mean_spen_mm: report.total.mean_spen_mm,
+            rejections: report.total.rejections,
         };
         println!("{}", table_line(&figure));
         figures.push(figure);
@@ -263,6 +267,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         valid: summed.valid,
         mean_pen_mm: summed.mean_pen_mm,
         mean_spen_mm: summed.mean_spen_mm,
+        rejections: summed.rejections,
     };
     println!("{}", table_line(&total));
     let valid_per_s = rate(total.valid, total.validate_s);
