@@ -577,12 +577,10 @@ mod tests {
         let mut never = ValidateConfig::default();
         never.sim.finger_sleep_after_s = 0.0;
         assert!(never.check().is_ok(), "0 turns sleeping off");
-        let mut moving = ValidateConfig::default();
-        moving.sim.finger_sleep_speed_mm_s = 1e300;
-        assert_eq!(rejected_field(&moving).as_deref(), Some("sim.finger_sleep_speed_mm_s"));
-        let mut turning = ValidateConfig::default();
-        turning.sim.finger_sleep_rad_s = 2.0;
-        assert_eq!(rejected_field(&turning).as_deref(), Some("sim.finger_sleep_rad_s"));
+        assert_rejected("sim.finger_sleep_speed_mm_s", &[1e300], |s, v| {
+            s.finger_sleep_speed_mm_s = v
+        });
+        assert_rejected("sim.finger_sleep_rad_s", &[2.0], |s, v| s.finger_sleep_rad_s = v);
     }
 
     #[test]

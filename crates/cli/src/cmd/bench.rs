@@ -20,7 +20,7 @@ use anyhow::{bail, Context as _};
 use dexgrasp_hand::{HandModel, Style};
 use dexgrasp_mesh::{examples, prepare, LoadOptions, PrepareConfig, PreparedObject};
 use dexgrasp_synth::{candidate_record, synthesize, SynthConfig};
-use dexgrasp_validate::{validate_records, Report, ValidateConfig};
+use dexgrasp_validate::{validate_records, ObjectGeometry, Report, ValidateConfig};
 use serde::Serialize;
 
 /// The rows of `docs/validation.md`'s results table.
@@ -173,30 +173,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // (the files in `examples/objects`, which a test keeps equal to these) and loaded back.
     let files = tempfile::tempdir().context("a temporary directory for the example objects")?;
     examples::write_examples(files.path()).context("writing the example objects")?;
-    let mut prepared: Vec<(&str, PreparedObject)> = Vec::new();
+    let mut prepared: BTreeMap<&str, PreparedObject> = BTreeMap::new();
     for row in &rows {
-        if prepared.iter().any(|(name, _)| *name == row.object) {
+        if prepared.contains_key(row.object) {
             continue;
         }
         let manifest = files.path().join(row.object).join("object.toml");
         let loaded = super::load_object(&manifest, &LoadOptions::default())?;
         let object = prepare(loaded, &PrepareConfig::default())
             .with_context(|| format!("preparing the example {}", row.object))?;
-        prepared.push((row.object, object));
+        prepared.insert(row.object, object);
     }
-    let object_of = |name: &str| -> &PreparedObject {
-        &prepared.iter().find(|(n, _)| *n == name).expect("every row's object is prepared").1
-    };
     let parts = rows
         .iter()
         .map(|row| {
-            let object = object_of(row.object);
+            let object = &prepared[row.object];
             object.part_index(&row.part).with_context(|| {
                 format!(
                     "the example {} has no part `{}` (hint: one of {})",
                     row.object,
                     row.part,
-                    object.parts.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ")
+                    ObjectGeometry::part_list(object)
                 )
             })
         })
@@ -224,7 +221,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut figures = Vec::new();
     let mut all_records = Vec::new();
     for (row, &part) in rows.iter().zip(&parts) {
-        let object = object_of(row.object);
+        let object = &prepared[row.object];
         let synth_config = SynthConfig::default();
         let began = Instant::now();
         let candidates = pool.install(|| {
