@@ -536,6 +536,12 @@ fn bench_times_the_pipeline_that_synth_with_validate_runs() {
             .sum();
         assert!(rejected + row["valid"].as_u64().unwrap() >= 4, "{row}");
         valid_sum += row["valid"].as_u64().expect("valid count");
+        let quick = &row["quick_quality"];
+        assert_eq!(quick["candidates"], 4, "{row}");
+        let pass = quick["pass"].as_u64().expect("quick pass");
+        for criterion in ["tips", "penetration", "no_other_part"] {
+            assert!(quick[criterion].as_u64().expect(criterion) >= pass, "{row}");
+        }
 
         // The same row through `synth --validate` on the bundled manifest.
         let (object, part, style) = (
@@ -572,6 +578,25 @@ fn bench_times_the_pipeline_that_synth_with_validate_runs() {
             .map(|r| r["validation"]["pen_mm"].as_f64().expect("pen_mm"))
             .collect();
         assert_eq!(row["valid"], pens.len(), "{object} {part} {style}: bench and synth --validate");
+        // The quick check of the same candidates, as `synth` (without `--validate`) reports it.
+        let summary = ok_json(
+            &[
+                "synth",
+                path(&manifest),
+                "--part",
+                part,
+                "--style",
+                style,
+                "--inits",
+                "4",
+                "--seed",
+                "3",
+                "--out",
+                path(&dir.path().join("quick.jsonl")),
+            ],
+            None,
+        );
+        assert_eq!(row["quick_quality"], summary["quick_quality"], "{object} {part} {style}");
         if let Some(mean) = row["mean_pen_mm"].as_f64() {
             let expected = pens.iter().sum::<f64>() / pens.len() as f64;
             assert!(
@@ -583,6 +608,9 @@ fn bench_times_the_pipeline_that_synth_with_validate_runs() {
     assert!(valid_sum > 0, "no valid grasp in either row: {two}");
     assert_eq!(two["total"]["candidates"], 8);
     assert_eq!(two["total"]["valid"], valid_sum);
+    let quick_sum: u64 = rows.iter().map(|r| r["quick_quality"]["pass"].as_u64().unwrap()).sum();
+    assert_eq!(two["total"]["quick_quality"]["pass"], quick_sum);
+    assert_eq!(two["total"]["quick_quality"]["candidates"], 8);
     let total_s = two["total"]["validate_s"].as_f64().unwrap();
     let rate = two["validated_per_s"].as_f64().unwrap();
     assert!((rate * total_s - 8.0).abs() < 1e-6, "{rate}/s over {total_s} s for 8 candidates");
@@ -600,4 +628,42 @@ fn bench_times_the_pipeline_that_synth_with_validate_runs() {
     }
     let stderr = failure(&["bench", "--inits", "0"]);
     assert!(stderr.contains("--inits must be between 1"), "{stderr}");
+}
+
+/// `dexgrasp bench --all` runs every part that `dexgrasp inspect` lists for every bundled
+/// example, in both styles, each once; it cannot be combined with `--row`.
+#[test]
+fn bench_all_runs_every_part_of_every_example_in_both_styles() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let json = dir.path().join("all.json");
+    let out = run(&["bench", "--all", "--inits", "1", "--json", path(&json)], None);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let figures: Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("figures")).expect("JSON");
+    let mut ran: Vec<String> = figures["rows"]
+        .as_array()
+        .expect("rows")
+        .iter()
+        .map(|r| format!("{}/{}/{}", r["object"], r["part"], r["style"]).replace('"', ""))
+        .collect();
+    let mut expected = Vec::new();
+    let objects = std::fs::read_dir(repo().join("examples/objects")).expect("examples");
+    for entry in objects {
+        let name = entry.expect("entry").file_name().to_string_lossy().into_owned();
+        let report = ok_json(&["inspect", path(&example(&name))], None);
+        for part in report["parts"].as_array().expect("parts") {
+            for style in ["wrap", "pinch"] {
+                expected.push(format!("{name}/{}/{style}", part["name"].as_str().unwrap()));
+            }
+        }
+    }
+    assert!(expected.len() >= 20, "{expected:?}");
+    assert_eq!(ran.len(), expected.len(), "{ran:?}");
+    ran.sort();
+    expected.sort();
+    assert_eq!(ran, expected);
+    assert_eq!(figures["total"]["candidates"], expected.len());
+
+    let stderr = failure(&["bench", "--all", "--row", "mug/body/wrap"]);
+    assert!(stderr.contains("cannot be used with"), "{stderr}");
 }

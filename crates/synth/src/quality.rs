@@ -103,6 +103,27 @@ impl QualityCounts {
     }
 }
 
+impl std::ops::Add for QualityCounts {
+    type Output = Self;
+
+    /// The counts of both sets of candidates together.
+    fn add(self, other: Self) -> Self {
+        Self {
+            candidates: self.candidates + other.candidates,
+            pass: self.pass + other.pass,
+            tips: self.tips + other.tips,
+            penetration: self.penetration + other.penetration,
+            no_other_part: self.no_other_part + other.no_other_part,
+        }
+    }
+}
+
+impl std::iter::Sum for QualityCounts {
+    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
+        iter.fold(Self::default(), |sum, counts| sum + counts)
+    }
+}
+
 impl std::fmt::Display for QualityCounts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
@@ -130,5 +151,10 @@ mod tests {
             QualityCounts { candidates: 4, pass: 1, tips: 3, penetration: 3, no_other_part: 3 }
         );
         assert_eq!(counts.to_string(), "quick pass 1/4 (tips 3, pen 3, no-other 3)");
+        // Counts of separate sets add up to the counts of their union.
+        let rest = QualityCounts::of(&[far, good]);
+        let together: QualityCounts = [counts, rest].into_iter().sum();
+        assert_eq!(together, QualityCounts::of(&[good, far, deep, other, far, good]));
+        assert_eq!(together.pass, 2);
     }
 }

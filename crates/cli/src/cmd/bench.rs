@@ -6,9 +6,10 @@
 //! settings (initial poses `0..inits` of `--seed`) and validates them at the default validation
 //! settings, timing both stages: a row's grasps are those of `dexgrasp synth
 //! examples/objects/OBJECT/object.toml --part PART --style STYLE --inits N --seed S --validate`.
-//! The table gives candidates per second for each stage, the valid grasps and their mean
-//! penetration; the last line sums the rows. The default rows are those of the results table in
-//! `docs/validation.md`, so one command gives its speed figures on any machine. The valid grasps
+//! The table gives candidates per second for each stage, the candidates that pass the quick
+//! quality check before validation (`quick`), the valid grasps and their mean penetration; the last line sums the rows. The default rows are those of the results table in
+//! `docs/validation.md`, so one command gives its speed figures on any machine; `--all` runs every
+//! part of every example in both styles. The valid grasps
 //! are a function of the rows, `--inits` and `--seed` alone; the times are this machine's, and
 //! the host line says which machine that is.
 
@@ -19,8 +20,10 @@ use std::time::Instant;
 use anyhow::{bail, Context as _};
 use dexgrasp_hand::{HandModel, Style};
 use dexgrasp_mesh::{examples, prepare, LoadOptions, PrepareConfig, PreparedObject};
+use dexgrasp_synth::quality::{assess, QualityCounts};
 use dexgrasp_synth::{candidate_record, synthesize, SynthConfig};
 use dexgrasp_validate::{validate_records, ObjectGeometry, Report, ValidateConfig};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// The rows of `docs/validation.md`'s results table.
@@ -51,8 +54,12 @@ pub struct Args {
     pub threads: Option<usize>,
     /// A row to run, as OBJECT/PART/STYLE (e.g. `mug/handle/pinch`); repeat for several.
     /// Default: the seven rows of the results table in `docs/validation.md`.
-    #[arg(long = "row")]
+    #[arg(long = "row", conflicts_with = "all")]
     pub rows: Vec<String>,
+    /// Run every part of every example object in both styles (objects by name, parts in their
+    /// object's order, wrap before pinch) instead of the default rows.
+    #[arg(long)]
+    pub all: bool,
     /// Also write the figures as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -70,6 +77,9 @@ pub struct RowFigures {
     /// Seconds spent validating them (the validator's set-up included).
     pub validate_s: f64,
     pub valid: usize,
+    /// The quick quality check before validation (`dexgrasp_synth::quality`), as `dexgrasp
+    /// synth` reports it.
+    pub quick_quality: QualityCounts,
     /// Mean penetration of the valid grasps, mm.
     pub mean_pen_mm: Option<f64>,
     /// Mean self-penetration of the valid grasps, mm.
@@ -159,7 +169,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         args.rows.clone()
     };
-    let rows = texts.iter().map(|t| parse_row(t)).collect::<anyhow::Result<Vec<_>>>()?;
+    // With `--all` the rows come from the prepared objects' parts, below.
+    let mut rows = if args.all {
+        Vec::new()
+    } else {
+        texts.iter().map(|t| parse_row(t)).collect::<anyhow::Result<Vec<_>>>()?
+    };
     // Refuse an output that cannot be written before the minutes of work, not after them.
     if let Some(dir) = args.json.as_deref().and_then(|p| p.parent()) {
         if !dir.as_os_str().is_empty() && !dir.is_dir() {
@@ -173,16 +188,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // (the files in `examples/objects`, which a test keeps equal to these) and loaded back.
     let files = tempfile::tempdir().context("a temporary directory for the example objects")?;
     examples::write_examples(files.path()).context("writing the example objects")?;
+    let mut names: Vec<&'static str> = if args.all {
+        examples::all().into_iter().map(|(name, _)| name).collect()
+    } else {
+        rows.iter().map(|row| row.object).collect()
+    };
+    names.sort_unstable();
+    names.dedup();
     let mut prepared: BTreeMap<&str, PreparedObject> = BTreeMap::new();
-    for row in &rows {
-        if prepared.contains_key(row.object) {
-            continue;
-        }
-        let manifest = files.path().join(row.object).join("object.toml");
+    for name in names {
+        let manifest = files.path().join(name).join("object.toml");
         let loaded = super::load_object(&manifest, &LoadOptions::default())?;
         let object = prepare(loaded, &PrepareConfig::default())
-            .with_context(|| format!("preparing the example {}", row.object))?;
-        prepared.insert(row.object, object);
+            .with_context(|| format!("preparing the example {name}"))?;
+        prepared.insert(name, object);
+    }
+    if args.all {
+        for (&object, prepared) in &prepared {
+            for part in &prepared.parts {
+                for style in [Style::Wrap, Style::Pinch] {
+                    rows.push(Row { object, part: part.name.clone(), style });
+                }
+            }
+        }
     }
     let parts = rows
         .iter()
@@ -206,13 +234,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.seed
     );
     println!(
-        "{:<8} {:<8} {:<6} {:>6} {:>8} {:>9} {:>6} {:>7} {:>11} {:>12}",
+        "{:<8} {:<8} {:<6} {:>6} {:>8} {:>9} {:>6} {:>6} {:>7} {:>11} {:>12}",
         "object",
         "part",
         "style",
         "cands",
         "synth s",
         "synth/s",
+        "quick",
         "valid",
         "pen_mm",
         "validate s",
@@ -228,6 +257,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             synthesize(object, &hand, part, row.style, 0..args.inits, args.seed, &synth_config)
         })?;
         let synth_s = began.elapsed().as_secs_f64();
+        // Not timed: the quick check is a report, not a stage of the pipeline.
+        let checks: Vec<_> = pool.install(|| {
+            candidates.par_iter().map(|c| assess(object, &hand, part, row.style, &c.pose)).collect()
+        });
         let mut records: Vec<_> = candidates
             .iter()
             .map(|c| candidate_record(object, &hand, part, row.style, args.seed, &synth_config, c))
@@ -245,6 +278,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             synth_s,
             validate_s,
             valid: report.total.valid,
+            quick_quality: QualityCounts::of(&checks),
             mean_pen_mm: report.total.mean_pen_mm,
             mean_spen_mm: report.total.mean_spen_mm,
             rejections: report.total.rejections,
@@ -262,6 +296,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         synth_s: figures.iter().map(|f| f.synth_s).sum(),
         validate_s: figures.iter().map(|f| f.validate_s).sum(),
         valid: summed.valid,
+        quick_quality: figures.iter().map(|f| f.quick_quality).sum(),
         mean_pen_mm: summed.mean_pen_mm,
         mean_spen_mm: summed.mean_spen_mm,
         rejections: summed.rejections,
@@ -296,13 +331,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn table_line(f: &RowFigures) -> String {
     let pen = f.mean_pen_mm.map_or_else(|| "-".to_owned(), |p| format!("{p:.2}"));
     format!(
-        "{:<8} {:<8} {:<6} {:>6} {:>8.2} {:>9.1} {:>6} {:>7} {:>11.2} {:>12.1}",
+        "{:<8} {:<8} {:<6} {:>6} {:>8.2} {:>9.1} {:>6} {:>6} {:>7} {:>11.2} {:>12.1}",
         f.object,
         f.part,
         f.style,
         f.candidates,
         f.synth_s,
         f.synth_rate(),
+        f.quick_quality.pass,
         f.valid,
         pen,
         f.validate_s,
