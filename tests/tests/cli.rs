@@ -551,24 +551,15 @@ fn bench_times_the_pipeline_that_synth_with_validate_runs() {
         );
         let out = dir.path().join(format!("{object}_{part}_{style}.jsonl"));
         let manifest = example(object);
-        let result = run(
-            &[
-                "synth",
-                path(&manifest),
-                "--part",
-                part,
-                "--style",
-                style,
-                "--inits",
-                "4",
-                "--seed",
-                "3",
-                "--validate",
-                "--out",
-                path(&out),
-            ],
-            None,
-        );
+        let quick = dir.path().join("quick.jsonl");
+        let synth = |rest: &[&'static str], out: &std::path::Path| -> Vec<String> {
+            let args = ["synth", path(&manifest), "--part", part, "--style", style];
+            let args =
+                args.into_iter().chain(["--inits", "4", "--seed", "3"]).chain(rest.iter().copied());
+            args.chain(["--out", path(out)]).map(str::to_owned).collect()
+        };
+        let validated = synth(&["--validate"], &out);
+        let result = run(&validated.iter().map(String::as_str).collect::<Vec<_>>(), None);
         assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
         let pens: Vec<f64> = std::fs::read_to_string(&out)
             .expect("records")
@@ -579,23 +570,8 @@ fn bench_times_the_pipeline_that_synth_with_validate_runs() {
             .collect();
         assert_eq!(row["valid"], pens.len(), "{object} {part} {style}: bench and synth --validate");
         // The quick check of the same candidates, as `synth` (without `--validate`) reports it.
-        let summary = ok_json(
-            &[
-                "synth",
-                path(&manifest),
-                "--part",
-                part,
-                "--style",
-                style,
-                "--inits",
-                "4",
-                "--seed",
-                "3",
-                "--out",
-                path(&dir.path().join("quick.jsonl")),
-            ],
-            None,
-        );
+        let plain = synth(&[], &quick);
+        let summary = ok_json(&plain.iter().map(String::as_str).collect::<Vec<_>>(), None);
         assert_eq!(row["quick_quality"], summary["quick_quality"], "{object} {part} {style}");
         if let Some(mean) = row["mean_pen_mm"].as_f64() {
             let expected = pens.iter().sum::<f64>() / pens.len() as f64;
