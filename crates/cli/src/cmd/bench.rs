@@ -7,11 +7,12 @@
 //! settings, timing both stages: a row's grasps are those of `dexgrasp synth
 //! examples/objects/OBJECT/object.toml --part PART --style STYLE --inits N --seed S --validate`.
 //! The table gives candidates per second for each stage, the candidates that pass the quick
-//! quality check before validation (`quick`), the valid grasps and their mean penetration; the last line sums the rows. The default rows are those of the results table in
-//! `docs/validation.md`, so one command gives its speed figures on any machine; `--all` runs every
-//! part of every example in both styles. The valid grasps
-//! are a function of the rows, `--inits` and `--seed` alone; the times are this machine's, and
-//! the host line says which machine that is.
+//! quality check before validation (`quick`), the valid grasps and their mean penetration; the
+//! last line sums the rows. The default rows are those of the results table in
+//! `docs/validation.md`, so one command gives its speed figures on any machine; `--all` runs
+//! every part of every example in both styles. The valid grasps are a function of the rows,
+//! `--inits` and `--seed` alone; the times are this machine's, and the host line says which
+//! machine that is.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -164,16 +165,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.inits == 0 || args.inits > MAX_INITS {
         bail!("--inits must be between 1 and {MAX_INITS}, not {}", args.inits);
     }
-    let texts: Vec<String> = if args.rows.is_empty() {
-        DEFAULT_ROWS.iter().map(|r| (*r).to_owned()).collect()
-    } else {
-        args.rows.clone()
-    };
     // With `--all` the rows come from the prepared objects' parts, below.
     let mut rows = if args.all {
         Vec::new()
+    } else if args.rows.is_empty() {
+        DEFAULT_ROWS.iter().map(|t| parse_row(t)).collect::<anyhow::Result<Vec<_>>>()?
     } else {
-        texts.iter().map(|t| parse_row(t)).collect::<anyhow::Result<Vec<_>>>()?
+        args.rows.iter().map(|t| parse_row(t)).collect::<anyhow::Result<Vec<_>>>()?
     };
     // Refuse an output that cannot be written before the minutes of work, not after them.
     if let Some(dir) = args.json.as_deref().and_then(|p| p.parent()) {
