@@ -40,6 +40,10 @@ pub(crate) struct HandDescription {
     pub contacts: Vec<ContactDescription>,
     #[serde(default)]
     pub canonical: BTreeMap<Style, BTreeMap<String, f64>>,
+    /// Per style, joint values that replace the canonical ones for grasps of thin parts
+    /// (`[canonical_thin.pinch]`); joints not named keep the style's canonical value.
+    #[serde(default)]
+    pub canonical_thin: BTreeMap<Style, BTreeMap<String, f64>>,
 }
 
 fn default_sphere_excess() -> f64 {

@@ -393,15 +393,9 @@ fn build(d: HandDescription) -> Result<HandModel, HandError> {
         }
     }
 
-    // Canonical configurations.
+    // Canonical configurations, and their variants for thin parts.
     let known = || joint_names.join(", ");
-    let mut canonical: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
-    for style in Style::ALL {
-        let table = d
-            .canonical
-            .get(&style)
-            .ok_or_else(|| HandError::MissingCanonical { style: style.to_string() })?;
-        let mut q = vec![0.0; joint_names.len()];
+    let read = |label: String, table: &BTreeMap<String, f64>, mut q: Vec<f64>| {
         for (name, &value) in table {
             let j = joint_names
                 .iter()
@@ -413,7 +407,7 @@ fn build(d: HandDescription) -> Result<HandModel, HandError> {
             let (lower, upper) = joint_limits[j];
             if !(value >= lower && value <= upper) {
                 return Err(HandError::CanonicalOutOfLimits {
-                    style: style.to_string(),
+                    style: label,
                     joint: joint_names[j].clone(),
                     value,
                     lower,
@@ -421,6 +415,20 @@ fn build(d: HandDescription) -> Result<HandModel, HandError> {
                 });
             }
         }
+        Ok(q)
+    };
+    let mut canonical: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    let mut canonical_thin: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    for style in Style::ALL {
+        let table = d
+            .canonical
+            .get(&style)
+            .ok_or_else(|| HandError::MissingCanonical { style: style.to_string() })?;
+        let q = read(style.to_string(), table, vec![0.0; joint_names.len()])?;
+        canonical_thin[style as usize] = match d.canonical_thin.get(&style) {
+            Some(thin) => read(format!("thin {style}"), thin, q.clone())?,
+            None => q.clone(),
+        };
         canonical[style as usize] = q;
     }
 
@@ -445,6 +453,7 @@ fn build(d: HandDescription) -> Result<HandModel, HandError> {
         contacts,
         fingertips: tips,
         canonical,
+        canonical_thin,
     };
     compute_self_pairs(&mut model);
     Ok(model)

@@ -42,6 +42,8 @@ pub struct HandModel {
     /// Fingertip (link, point in link) for the five digits in [`Finger::DIGITS`] order.
     pub(crate) fingertips: [(usize, Point3<f64>); 5],
     pub(crate) canonical: [Vec<f64>; 2],
+    /// `canonical` with the description's `[canonical_thin.STYLE]` values applied.
+    pub(crate) canonical_thin: [Vec<f64>; 2],
 }
 
 fn style_slot(style: Style) -> usize {
@@ -184,6 +186,14 @@ impl HandModel {
     /// A hand-crafted initial joint configuration for a style, within limits.
     pub fn canonical_joints(&self, style: Style) -> &[f64] {
         &self.canonical[style_slot(style)]
+    }
+
+    /// The initial joint configuration for a style on thin parts, those a grasp starts with
+    /// the palm just in front of rather than with the fingertip pads round them: the canonical
+    /// configuration with the description's `[canonical_thin.STYLE]` values, within limits (the
+    /// canonical configuration itself where the description has no such table).
+    pub fn canonical_joints_thin(&self, style: Style) -> &[f64] {
+        &self.canonical_thin[style_slot(style)]
     }
 
     /// Per-joint direction that opens the hand away from the palm (flexions −1, abductions 0,

@@ -214,11 +214,13 @@ fn self_collisions(hand: &HandModel, kin: &Kinematics) -> Vec<(String, String)> 
 fn canonical_configurations_are_in_limits_shaped_and_collision_free() {
     let hand = hand();
     let zero = hand.forward_kinematics(&HandPose::new(Isometry3::identity(), vec![0.0; 22]));
-    for style in Style::ALL {
-        let q = hand.canonical_joints(style);
+    let configurations = Style::ALL.into_iter().flat_map(|style| {
+        [(style, hand.canonical_joints(style)), (style, hand.canonical_joints_thin(style))]
+    });
+    for (style, q) in configurations {
         assert_eq!(q.len(), 22);
         assert!(hand.out_of_limits(q, 0.0).is_empty(), "{style} within limits");
-        let kin = hand.forward_kinematics(&hand.canonical_pose(style));
+        let kin = hand.forward_kinematics(&HandPose::new(Isometry3::identity(), q.to_vec()));
         assert_eq!(
             self_collisions(&hand, &kin),
             Vec::<(String, String)>::new(),

@@ -219,6 +219,31 @@ fn contacts_fingertips_and_canonical() {
     );
 }
 
+/// `[canonical_thin.STYLE]` replaces the named joints of that style's canonical configuration
+/// and nothing else; a style without such a table keeps its canonical configuration; unknown
+/// joints and values outside the limits are refused as in `[canonical.STYLE]`.
+#[test]
+fn thin_part_configurations_override_the_named_joints_only() {
+    let thin = load(&format!("{BASE}\n[canonical_thin.pinch]\nT1 = -0.4\n")).expect("loads");
+    assert_eq!(thin.canonical_joints_thin(Style::Pinch), [0.0, 0.5, -0.4]);
+    assert_eq!(thin.canonical_joints(Style::Pinch), [0.0, 0.5, 0.0]);
+    assert_eq!(thin.canonical_joints_thin(Style::Wrap), thin.canonical_joints(Style::Wrap));
+    let base = load(BASE).expect("base loads");
+    for style in Style::ALL {
+        assert_eq!(base.canonical_joints_thin(style), base.canonical_joints(style), "{style}");
+    }
+
+    let err = load(&format!("{BASE}\n[canonical_thin.wrap]\nJ9 = 0.1\n")).unwrap_err();
+    assert!(matches!(err, HandError::UnknownJoint { ref joint, .. } if joint == "J9"), "{err}");
+    let err = load(&format!("{BASE}\n[canonical_thin.wrap]\nT1 = 1.5\n")).unwrap_err();
+    assert!(
+        matches!(err, HandError::CanonicalOutOfLimits { ref style, ref joint, .. }
+            if style == "thin wrap" && joint == "T1"),
+        "{err}"
+    );
+    assert!(err.to_string().contains("thin wrap"), "{err}");
+}
+
 #[test]
 fn no_links_and_unknown_builtin() {
     assert_eq!(load("name = \"empty\"").unwrap_err(), HandError::NoLinks);
