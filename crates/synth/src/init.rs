@@ -25,7 +25,10 @@
 //! point, so the part starts between the thumb and the fingers. The palm is then shifted by
 //! `U(±sideways_jitter)` along both tangent directions and
 //! rotated by `U(±rotation_jitter)` about each axis (about the palm point); the joints start at
-//! the style's canonical configuration plus `U(±joint_jitter)` each, clamped to the limits.
+//! the style's canonical configuration plus `U(±joint_jitter)` each, clamped to the limits. Thin
+//! parts, those placed by the palm, start from the hand's thin-part variant of that
+//! configuration ([`HandModel::canonical_joints_thin`]; the Shadow Hand's pinch there starts its
+//! thumb half opposed, so that it meets the fingers across a part held close to the palm).
 //! With `backoff_max > 0` the palm then backs out along the grasp point's normal until the
 //! hand starts clear of the object ([`back_off`], an addition to the paper).
 

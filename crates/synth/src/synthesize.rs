@@ -44,7 +44,11 @@ pub struct SynthSetup<'a> {
     barrier: BarrierField,
     grasp_points: Vec<(Point3<f64>, Vector3<f64>)>,
     part_field: Option<PartField>,
+    /// The style's canonical joints with `InitConfig::joints` applied, for pads-anchored
+    /// initial poses.
     canonical: Vec<f64>,
+    /// The same from the hand's thin-part configuration, for palm-anchored initial poses.
+    canonical_thin: Vec<f64>,
     config: SynthConfig,
     /// The energy configuration of `style` for palm-anchored initial poses
     /// (`EnergyConfig::for_start`).
@@ -100,6 +104,7 @@ impl<'a> SynthSetup<'a> {
         let barrier = BarrierField::new(&outside, config.energy.barrier_threshold);
         let frame = PalmFrame::new(hand, style);
         let mut canonical = hand.canonical_joints(style).to_vec();
+        let mut canonical_thin = hand.canonical_joints_thin(style).to_vec();
         for (name, &value) in &config.init.joints {
             let joint = hand.joint_index(name).ok_or_else(|| {
                 SynthError::InvalidConfig(format!(
@@ -115,6 +120,7 @@ impl<'a> SynthSetup<'a> {
                 )));
             }
             canonical[joint] = value;
+            canonical_thin[joint] = value;
         }
         tracing::debug!(part = %target.name, category = target.category.as_str(), "synthesis set up");
         Ok(Self {
@@ -130,6 +136,7 @@ impl<'a> SynthSetup<'a> {
                 .tips_to_part
                 .then(|| PartField(object.part_distance_grid(part))),
             canonical,
+            canonical_thin,
             config: config.clone(),
             energy: config.energy.for_start(style, Anchor::Palm),
             energy_pads: config.energy.for_start(style, Anchor::Pads),
@@ -157,9 +164,15 @@ impl<'a> SynthSetup<'a> {
         let unit = normal.try_normalize(1e-9).unwrap_or_else(Vector3::z);
         let target = &self.object.parts[self.part];
         let anchor = Anchor::for_width(width_along(target, &unit), self.config.init.pad_thickness);
+        // Thin parts start from the hand's thin-part configuration
+        // (`HandModel::canonical_joints_thin`).
+        let canonical = match anchor {
+            Anchor::Palm => &self.canonical_thin,
+            Anchor::Pads => &self.canonical,
+        };
         let mut pose = initial_pose(
             self.hand,
-            &self.canonical,
+            canonical,
             &self.frame,
             target,
             (point, normal),

@@ -167,6 +167,34 @@ fn init_joints_replace_the_canonical_configuration_and_bad_ones_are_refused() {
     }
 }
 
+/// Initial poses placed by the palm (parts thinner than `init.pad_thickness`) start from the
+/// hand's thin-part configuration, those placed by the pads from the canonical one, and
+/// `init.joints` replaces a joint in both.
+#[test]
+fn palm_anchored_starts_take_the_thin_part_configuration() {
+    let object = mug();
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let part = object.part_index("body").unwrap();
+    let (canonical, thin) =
+        (hand.canonical_joints(Style::Pinch), hand.canonical_joints_thin(Style::Pinch));
+    assert_ne!(canonical, thin, "the built-in hand has a thin-part pinch");
+    let start = |pad_thickness: f64, joints: &[(&str, f64)]| {
+        let mut config = small_config();
+        config.init.joint_jitter = 0.0;
+        config.init.pad_thickness = pad_thickness;
+        config.init.joints = joints.iter().map(|&(n, v)| (n.to_string(), v)).collect();
+        SynthSetup::new(object, &hand, part, Style::Pinch, &config).unwrap().initial_pose(1, 2)
+    };
+    // A width no part reaches puts every start on the palm; 0 puts every start on the pads.
+    assert_eq!(start(10.0, &[]).joints, thin);
+    assert_eq!(start(0.0, &[]).joints, canonical);
+    let little = hand.joint_index("rh_LFJ3").unwrap();
+    for pad_thickness in [0.0, 10.0] {
+        let joints = start(pad_thickness, &[("rh_LFJ3", 0.9)]).joints;
+        assert_eq!(joints[little], 0.9, "pad_thickness {pad_thickness}");
+    }
+}
+
 /// Measured: 6 of 32 touch the handle facing away, 18 from anywhere on the body.
 #[test]
 fn mug_body_wraps_keep_off_the_handle_when_they_start_facing_away_from_it() {

@@ -150,6 +150,9 @@ fn an_accepted_bottle_body_pinch_holds_for_the_full_push_in_all_six_directions_f
 /// thumb and the fingers: the pinches' thumbs reach the bottle body, where with the palm placed
 /// in front of it they start with the bottle behind the thumb's nail and few reach it (on 96
 /// default pinches: quick quality 96 against 9, 23 valid against 0; on these 16, 16 against 1).
+/// The palm placement is taken with the canonical pinch's fully opposed thumb: from the hand's
+/// thin-part configuration, which palm-anchored starts take, 92 of 96 pass the quick check but
+/// only 6 are valid, against 96 and 68 from the pads.
 #[test]
 fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
     let (hand, object, part) = example_part("bottle", examples::bottle(), "body");
@@ -164,9 +167,36 @@ fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
     let pads = passing(&SynthConfig::default());
     let mut palm_config = SynthConfig::default();
     palm_config.init.pad_thickness = 10.0;
+    let thumb = hand.joint_index("rh_THJ4").expect("the thumb's rotation joint");
+    palm_config.init.joints.insert("rh_THJ4".into(), hand.canonical_joints(Style::Pinch)[thumb]);
     let palm = passing(&palm_config);
     assert!(pads >= 12, "{pads} of 16 pad-anchored pinches pass the quick check");
     assert!(palm <= 6, "{palm} of 16 palm-anchored pinches pass the quick check");
+}
+
+/// A hammer handle is thinner than `init.pad_thickness`, so its pinches start with the palm in
+/// front of it and from the hand's thin-part configuration, whose thumb is half opposed: the
+/// thumbs reach the handle. Started fully opposed (the canonical pinch's thumb, set through
+/// `init.joints`) they fold flat beside the palm instead (on 96 default pinches: quick quality 64
+/// against 3, 45 valid against 13; on these 16, 10 against 1).
+#[test]
+fn thin_part_pinches_bring_the_thumb_to_a_hammer_handle() {
+    let (hand, object, part) = example_part("hammer", examples::hammer(), "handle");
+    let passing = |config: &SynthConfig| {
+        let candidates =
+            synthesize(&object, &hand, part, Style::Pinch, 0..16, 0, config).expect("synthesis");
+        candidates
+            .iter()
+            .filter(|c| assess(&object, &hand, part, Style::Pinch, &c.pose).passes())
+            .count()
+    };
+    let thin = passing(&SynthConfig::default());
+    let thumb = hand.joint_index("rh_THJ4").expect("the thumb's rotation joint");
+    let mut opposed = SynthConfig::default();
+    opposed.init.joints.insert("rh_THJ4".into(), hand.canonical_joints(Style::Pinch)[thumb]);
+    let opposed = passing(&opposed);
+    assert!(thin >= 7, "{thin} of 16 thin-part pinches pass the quick check");
+    assert!(opposed <= 3, "{opposed} of 16 opposed-thumb pinches pass the quick check");
 }
 
 /// The default solver budget (8 substeps × 4 PGS iterations) is strict, not lenient: rapier's
