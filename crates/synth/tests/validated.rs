@@ -146,6 +146,26 @@ fn an_accepted_bottle_body_pinch_holds_for_the_full_push_in_all_six_directions_f
     }
 }
 
+/// How many of the first 16 `config` pinches (seed 0) on `part` pass the quick check.
+fn pinches_passing(
+    hand: &HandModel,
+    object: &dexgrasp_mesh::PreparedObject,
+    part: usize,
+    config: &SynthConfig,
+) -> usize {
+    let candidates =
+        synthesize(object, hand, part, Style::Pinch, 0..16, 0, config).expect("synthesis");
+    candidates.iter().filter(|c| assess(object, hand, part, Style::Pinch, &c.pose).passes()).count()
+}
+
+/// `config` with every pinch starting from the canonical pinch's fully opposed thumb, on thin
+/// parts too (`init.joints` replaces the thin-part configuration's `rh_THJ4`).
+fn with_opposed_thumb(hand: &HandModel, mut config: SynthConfig) -> SynthConfig {
+    let thumb = hand.joint_index("rh_THJ4").expect("the thumb's rotation joint");
+    config.init.joints.insert("rh_THJ4".into(), hand.canonical_joints(Style::Pinch)[thumb]);
+    config
+}
+
 /// On a part wider than `init.pad_thickness` the initial poses start with the part between the
 /// thumb and the fingers: the pinches' thumbs reach the bottle body, where with the palm placed
 /// in front of it they start with the bottle behind the thumb's nail and few reach it (on 96
@@ -156,20 +176,11 @@ fn an_accepted_bottle_body_pinch_holds_for_the_full_push_in_all_six_directions_f
 #[test]
 fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
     let (hand, object, part) = example_part("bottle", examples::bottle(), "body");
-    let passing = |config: &SynthConfig| {
-        let candidates =
-            synthesize(&object, &hand, part, Style::Pinch, 0..16, 0, config).expect("synthesis");
-        candidates
-            .iter()
-            .filter(|c| assess(&object, &hand, part, Style::Pinch, &c.pose).passes())
-            .count()
-    };
+    let passing = |config: &SynthConfig| pinches_passing(&hand, &object, part, config);
     let pads = passing(&SynthConfig::default());
     let mut palm_config = SynthConfig::default();
     palm_config.init.pad_thickness = 10.0;
-    let thumb = hand.joint_index("rh_THJ4").expect("the thumb's rotation joint");
-    palm_config.init.joints.insert("rh_THJ4".into(), hand.canonical_joints(Style::Pinch)[thumb]);
-    let palm = passing(&palm_config);
+    let palm = passing(&with_opposed_thumb(&hand, palm_config));
     assert!(pads >= 12, "{pads} of 16 pad-anchored pinches pass the quick check");
     assert!(palm <= 6, "{palm} of 16 palm-anchored pinches pass the quick check");
 }
@@ -177,24 +188,14 @@ fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
 /// A hammer handle is thinner than `init.pad_thickness`, so its pinches start with the palm in
 /// front of it and from the hand's thin-part configuration, whose thumb is half opposed: the
 /// thumbs reach the handle. Started fully opposed (the canonical pinch's thumb, set through
-/// `init.joints`) they fold flat beside the palm instead (on 96 default pinches: quick quality 64
-/// against 3, 45 valid against 13; on these 16, 10 against 1).
+/// `init.joints`) they end pressed against the palm or the index finger instead (on 96 default
+/// pinches: quick quality 64 against 3, 45 valid against 13; on these 16, 10 against 1).
 #[test]
 fn thin_part_pinches_bring_the_thumb_to_a_hammer_handle() {
     let (hand, object, part) = example_part("hammer", examples::hammer(), "handle");
-    let passing = |config: &SynthConfig| {
-        let candidates =
-            synthesize(&object, &hand, part, Style::Pinch, 0..16, 0, config).expect("synthesis");
-        candidates
-            .iter()
-            .filter(|c| assess(&object, &hand, part, Style::Pinch, &c.pose).passes())
-            .count()
-    };
+    let passing = |config: &SynthConfig| pinches_passing(&hand, &object, part, config);
     let thin = passing(&SynthConfig::default());
-    let thumb = hand.joint_index("rh_THJ4").expect("the thumb's rotation joint");
-    let mut opposed = SynthConfig::default();
-    opposed.init.joints.insert("rh_THJ4".into(), hand.canonical_joints(Style::Pinch)[thumb]);
-    let opposed = passing(&opposed);
+    let opposed = passing(&with_opposed_thumb(&hand, SynthConfig::default()));
     assert!(thin >= 7, "{thin} of 16 thin-part pinches pass the quick check");
     assert!(opposed <= 3, "{opposed} of 16 opposed-thumb pinches pass the quick check");
 }
