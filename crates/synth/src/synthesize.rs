@@ -40,21 +40,27 @@ pub struct SynthSetup<'a> {
     hand: &'a HandModel,
     part: usize,
     style: Style,
+    /// The palm frame and the fingertip depth of the style's canonical configuration, which the
+    /// palm anchor's retreat uses for thin-part starts too.
     frame: PalmFrame,
     barrier: BarrierField,
     grasp_points: Vec<(Point3<f64>, Vector3<f64>)>,
     part_field: Option<PartField>,
-    /// The style's canonical joints with `InitConfig::joints` applied, for pads-anchored
-    /// initial poses.
-    canonical: Vec<f64>,
-    /// The same from the hand's thin-part configuration, for palm-anchored initial poses.
-    canonical_thin: Vec<f64>,
     config: SynthConfig,
-    /// The energy configuration of `style` for palm-anchored initial poses
-    /// (`EnergyConfig::for_start`).
+    /// What initial poses placed by the palm (thin parts) start from and are optimised with.
+    palm_start: StartSettings,
+    /// The same for initial poses placed by the pads.
+    pads_start: StartSettings,
+}
+
+/// What depends on an initial pose's [`Anchor`].
+struct StartSettings {
+    /// The joints before jitter: the hand's canonical configuration for the style (its
+    /// thin-part variant, `HandModel::canonical_joints_thin`, for the palm anchor) with
+    /// `InitConfig::joints` applied.
+    joints: Vec<f64>,
+    /// The energy configuration (`EnergyConfig::for_start`).
     energy: EnergyConfig,
-    /// The same for pad-anchored initial poses.
-    energy_pads: EnergyConfig,
 }
 
 /// The target part's distance grid, for the fingertips' `E_dis`.
@@ -103,8 +109,7 @@ impl<'a> SynthSetup<'a> {
         let grasp_points = chosen.into_iter().map(|i| samples[i]).collect();
         let barrier = BarrierField::new(&outside, config.energy.barrier_threshold);
         let frame = PalmFrame::new(hand, style);
-        let mut canonical = hand.canonical_joints(style).to_vec();
-        let mut canonical_thin = hand.canonical_joints_thin(style).to_vec();
+        let mut overrides = Vec::with_capacity(config.init.joints.len());
         for (name, &value) in &config.init.joints {
             let joint = hand.joint_index(name).ok_or_else(|| {
                 SynthError::InvalidConfig(format!(
@@ -119,9 +124,18 @@ impl<'a> SynthSetup<'a> {
                     "init.joints.{name} = {value} lies outside the joint's limits [{lo}, {hi}]"
                 )));
             }
-            canonical[joint] = value;
-            canonical_thin[joint] = value;
+            overrides.push((joint, value));
         }
+        let start = |anchor: Anchor| {
+            let mut joints = match anchor {
+                Anchor::Palm => hand.canonical_joints_thin(style).to_vec(),
+                Anchor::Pads => hand.canonical_joints(style).to_vec(),
+            };
+            for &(joint, value) in &overrides {
+                joints[joint] = value;
+            }
+            StartSettings { joints, energy: config.energy.for_start(style, anchor) }
+        };
         tracing::debug!(part = %target.name, category = target.category.as_str(), "synthesis set up");
         Ok(Self {
             object,
@@ -135,11 +149,9 @@ impl<'a> SynthSetup<'a> {
                 .energy
                 .tips_to_part
                 .then(|| PartField(object.part_distance_grid(part))),
-            canonical,
-            canonical_thin,
             config: config.clone(),
-            energy: config.energy.for_start(style, Anchor::Palm),
-            energy_pads: config.energy.for_start(style, Anchor::Pads),
+            palm_start: start(Anchor::Palm),
+            pads_start: start(Anchor::Pads),
         })
     }
 
@@ -148,11 +160,11 @@ impl<'a> SynthSetup<'a> {
         self.start(seed, index).0
     }
 
-    /// The energy configuration an initial pose placed by `anchor` is optimised with.
-    fn energy_for(&self, anchor: Anchor) -> &EnergyConfig {
+    /// What an initial pose placed by `anchor` starts from and is optimised with.
+    fn settings(&self, anchor: Anchor) -> &StartSettings {
         match anchor {
-            Anchor::Palm => &self.energy,
-            Anchor::Pads => &self.energy_pads,
+            Anchor::Palm => &self.palm_start,
+            Anchor::Pads => &self.pads_start,
         }
     }
 
@@ -164,15 +176,10 @@ impl<'a> SynthSetup<'a> {
         let unit = normal.try_normalize(1e-9).unwrap_or_else(Vector3::z);
         let target = &self.object.parts[self.part];
         let anchor = Anchor::for_width(width_along(target, &unit), self.config.init.pad_thickness);
-        // Thin parts start from the hand's thin-part configuration
-        // (`HandModel::canonical_joints_thin`).
-        let canonical = match anchor {
-            Anchor::Palm => &self.canonical_thin,
-            Anchor::Pads => &self.canonical,
-        };
+        let settings = self.settings(anchor);
         let mut pose = initial_pose(
             self.hand,
-            canonical,
+            &settings.joints,
             &self.frame,
             target,
             (point, normal),
@@ -189,7 +196,7 @@ impl<'a> SynthSetup<'a> {
                 &mut pose,
                 &unit,
                 |p| grid.eval_with_gradient(p).0,
-                self.energy_for(anchor).pen_allowance,
+                settings.energy.pen_allowance,
                 init.backoff_step,
                 init.backoff_max,
             );
@@ -214,7 +221,7 @@ impl<'a> SynthSetup<'a> {
             self.object.sdf_grid(),
             &self.barrier,
             self.object.parts[self.part].obb.center,
-            self.energy_for(anchor),
+            &self.settings(anchor).energy,
         )?;
         Ok(match &self.part_field {
             Some(field) => problem.with_tip_target(field),
