@@ -166,13 +166,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--inits must be between 1 and {MAX_INITS}, not {}", args.inits);
     }
     // With `--all` the rows come from the prepared objects' parts, below.
-    let mut rows = if args.all {
+    let texts: Vec<&str> = if args.all {
         Vec::new()
     } else if args.rows.is_empty() {
-        DEFAULT_ROWS.iter().map(|t| parse_row(t)).collect::<anyhow::Result<Vec<_>>>()?
+        DEFAULT_ROWS.to_vec()
     } else {
-        args.rows.iter().map(|t| parse_row(t)).collect::<anyhow::Result<Vec<_>>>()?
+        args.rows.iter().map(String::as_str).collect()
     };
+    let mut rows = texts.into_iter().map(parse_row).collect::<anyhow::Result<Vec<_>>>()?;
     // Refuse an output that cannot be written before the minutes of work, not after them.
     if let Some(dir) = args.json.as_deref().and_then(|p| p.parent()) {
         if !dir.as_os_str().is_empty() && !dir.is_dir() {
