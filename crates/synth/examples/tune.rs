@@ -6,10 +6,11 @@
 //!
 //! Diagnostics by environment variable: `TUNE_CONTACTS=N` (contact distances and joints, then
 //! validation metrics, of the first N), `TUNE_THUMB=N` (what holds each of the first N thumbs
-//! back), `TUNE_OTHER=1` (palm positions along the part of candidates touching another part, of
-//! the rest and of the valid ones; which links touch), `TUNE_CANONICAL=1` (the canonical
-//! contacts in the palm frame, the part's box), `TUNE_PEN=1` (deepest spheres, exact vs grid),
-//! `TUNE_SPHERES=1`, `TUNE_HULLS=1`, and `TUNE_VALIDATE=JSON` (a validation configuration).
+//! back; `TUNE_FINGER=little` or `index` asks it of that finger instead), `TUNE_OTHER=1` (palm
+//! positions along the part of candidates touching another part, of the rest and of the valid
+//! ones; which links touch), `TUNE_CANONICAL=1` (the canonical contacts in the palm frame, the
+//! part's box), `TUNE_PEN=1` (deepest spheres, exact vs grid), `TUNE_SPHERES=1`,
+//! `TUNE_HULLS=1`, and `TUNE_VALIDATE=JSON` (a validation configuration).
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -198,16 +199,21 @@ fn main() {
         println!("  spheres touching another part, by link: {touching:?}");
     }
     if let Some(n) = std::env::var("TUNE_THUMB").ok().and_then(|v| v.parse::<usize>().ok()) {
-        // What holds each thumb back: its tip's offset to the target part in the palm frame,
-        // and the tightest sphere clearances of its links to the object and to other links.
-        let thumb_links: Vec<usize> = (0..hand.links().len())
-            .filter(|&l| hand.links()[l].finger == dexgrasp_hand::Finger::Thumb)
-            .collect();
+        // What holds each thumb (or `TUNE_FINGER`) back: its tip's offset to the target part in
+        // the palm frame, and the tightest sphere clearances of its links to the object and to
+        // other links.
+        let finger = match std::env::var("TUNE_FINGER").as_deref() {
+            Ok("little") => dexgrasp_hand::Finger::Little,
+            Ok("index") => dexgrasp_hand::Finger::Index,
+            _ => dexgrasp_hand::Finger::Thumb,
+        };
+        let finger_links: Vec<usize> =
+            (0..hand.links().len()).filter(|&l| hand.links()[l].finger == finger).collect();
         let tip = hand
             .contact_candidates(style)
             .iter()
-            .find(|c| c.finger == dexgrasp_hand::Finger::Thumb)
-            .expect("a thumb contact")
+            .find(|c| c.finger == finger)
+            .expect("a contact of the finger")
             .clone();
         let spheres = hand.collision_spheres();
         for c in candidates.iter().take(n) {
@@ -220,7 +226,7 @@ fn main() {
             let mut self_gap = (f64::INFINITY, String::new());
             for &(a, b) in hand.self_collision_pairs() {
                 let (sa, sb) = (&spheres[a], &spheres[b]);
-                let (ta, tb) = (thumb_links.contains(&sa.link), thumb_links.contains(&sb.link));
+                let (ta, tb) = (finger_links.contains(&sa.link), finger_links.contains(&sb.link));
                 if ta == tb {
                     continue;
                 }
@@ -234,24 +240,24 @@ fn main() {
                     self_gap = (gap, hand.links()[other].name.clone());
                 }
             }
-            for s in spheres.iter().filter(|s| thumb_links.contains(&s.link)) {
+            for s in spheres.iter().filter(|s| finger_links.contains(&s.link)) {
                 let centre = kin.point_in_world(s.link, &s.center_in_link);
                 object_gap = object_gap.min(object.signed_distance(&centre) - s.radius);
             }
-            let thumb: Vec<String> = thumb_links
+            let joints: Vec<String> = finger_links
                 .iter()
                 .filter_map(|&l| hand.links()[l].joint)
                 .map(|j| format!("{}={:.2}", &hand.joint_names()[j][3..], c.pose.joints[j]))
                 .collect();
             println!(
-                "  #{} thumb tip {:.1} mm off, to part in palm frame [{:.1} {:.1} {:.1}] mm; joints {}; \
+                "  #{} {finger:?} tip {:.1} mm off, to part in palm frame [{:.1} {:.1} {:.1}] mm; joints {}; \
                  gap to object {:.1} mm, to {} {:.1} mm",
                 c.index,
                 q.signed_distance.abs() * 1e3,
                 off.x * 1e3,
                 off.y * 1e3,
                 off.z * 1e3,
-                thumb.join(" "),
+                joints.join(" "),
                 object_gap * 1e3,
                 self_gap.1,
                 self_gap.0 * 1e3
