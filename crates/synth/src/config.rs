@@ -68,14 +68,29 @@ pub struct EnergyConfig {
     /// Weight of the self-penetration for pinch grasps (100). Their three fingers stay apart:
     /// the valid hammer-handle pinches have none at 100, and 175 took them from 9 to 6 of 96.
     pub w_spen_pinch: f64,
-    /// How far two non-adjacent links' collision spheres may overlap before `E_spen` counts
-    /// them, metres (each sphere is shrunk by half of it). 0 by default: on 96 hammer-handle
-    /// wraps (`cargo run -p dexgrasp-synth --example tune -- hammer handle wrap 96
-    /// '{"energy":{"tips_to_part":false,"spen_allowance":0.002}}'`), 2 mm frees the thumb,
-    /// which otherwise stops against the index knuckle, and takes the candidates with every
-    /// fingertip within 5 mm from 1 to 17, but the valid grasps keep 0.56 mm of exact
-    /// self-penetration instead of 0.04 mm (16 valid either way; 4 mm: 15 valid, 1.1 mm).
+    /// How far two non-adjacent links' collision spheres may overlap in a wrap before `E_spen`
+    /// counts them, metres (each sphere is shrunk by half of it). The spheres bulge 3–4 mm past
+    /// the finger pads and sides, so two fingers side by side touch as spheres while their links
+    /// are still apart: with no allowance, a wrap round a thin handle stops the little finger
+    /// against the ring finger and the thumb against the index knuckle, short of the handle.
+    /// 2 mm by default (it was 0). On 96 default candidates each (`cargo run -p dexgrasp-synth
+    /// --example tune -- OBJECT PART wrap 96 '{"energy":{"spen_allowance":0}}'`), 0 → 2 mm with
+    /// the tilted shaft start (`init.shaft_tilt`): the quick check (every fingertip within 5 mm)
+    /// hammer handle 0 → 58, bottle body 87 → 91, mug body 48 → 60, pan handle 0 → 9; valid
+    /// 31 → 54, 86 → 90, 57 → 63, 1 → 1. The valid grasps' exact self-penetration rises from
+    /// 0.00 to 0.57 mm on the hammer handle (0.94 mm on the pan handle, 0.03 and 0.00 mm on the
+    /// bodies), inside the validator's 3 mm; over the four rows' valid wraps the mean is 0.17
+    /// mm, within the pipeline's 0.2 mm goal (`w_spen` 600 brings the hammer handle's to 0.20
+    /// mm, but no candidate passes the quick check then). With a 0.2 rad tilt, 1.5 mm kept
+    /// 0.51 mm on the hammer handle with the same quick check as 2 mm (62 against 61) but 3
+    /// pan-handle wraps passed it against 13; 2.5 mm kept 0.82 mm and no more grasps. Without
+    /// the tilt, 2 mm alone took the hammer handle's quick check from 1 to 22.
     pub spen_allowance: f64,
+    /// `spen_allowance` for pinches, metres (0). A pinch's three fingers stay apart and the
+    /// ring and little fingers are curled away: at 2 mm the hammer-handle pinches passed the
+    /// quick check 62 times against 64 at 0 and the bottle-body pinches kept 63 valid of 96
+    /// against 68.
+    pub spen_allowance_pinch: f64,
     /// Weight of the contact-direction term (dimensionless).
     pub w_dir: f64,
     /// Weight of the palm term inside `E_dis` for wrap grasps. 10 rather than 1: see
@@ -140,14 +155,16 @@ pub struct EnergyConfig {
 
 impl EnergyConfig {
     /// The weights a grasp of `style` is optimised with: pinches take `w_palm_pinch` as their
-    /// palm weight, `w_spen_pinch` as their self-penetration weight and `pen_allowance_pinch`
-    /// as their penetration allowance.
+    /// palm weight, `w_spen_pinch` as their self-penetration weight, `pen_allowance_pinch` as
+    /// their penetration allowance and `spen_allowance_pinch` as their self-penetration
+    /// allowance.
     pub fn for_style(&self, style: Style) -> EnergyConfig {
         let mut config = self.clone();
         if style == Style::Pinch {
             config.w_palm = self.w_palm_pinch;
             config.w_spen = self.w_spen_pinch;
             config.pen_allowance = self.pen_allowance_pinch;
+            config.spen_allowance = self.spen_allowance_pinch;
         }
         config
     }
@@ -177,7 +194,8 @@ impl Default for EnergyConfig {
             pen_allowance_pads: 0.002,
             w_spen: 175.0,
             w_spen_pinch: 100.0,
-            spen_allowance: 0.0,
+            spen_allowance: 0.002,
+            spen_allowance_pinch: 0.0,
             w_dir: 0.2,
             w_palm: 10.0,
             w_palm_pinch: 1.0,
@@ -316,6 +334,42 @@ pub struct InitConfig {
     /// hammer handle pinches 9 off, 15, 13 and 14 at 2, 3 and 4 cm; the bottle's rows do not
     /// change (`docs/validation.md`, "Current results").
     pub other_part_clearance: f64,
+    /// How far a wrap's palm turns about its front normal from the paper's shaft-like
+    /// placement, radians: the shaft then runs across the palm from the heel of its little-finger
+    /// side towards the index knuckle, as in a human power grip, instead of along the palm's
+    /// thumb–little axis. Shaft-like parts only (every category's other placements are
+    /// unchanged). 0.3 rad (17°) by default, an addition to the paper, whose "purlicue along the
+    /// principal direction" leaves the angle open (the thumb–index web itself runs obliquely
+    /// across a hand). Along the thumb–little axis a wrap round a thin handle leaves the thumb
+    /// beyond the handle's far side: on 96 hammer-handle wraps 28 thumb tips ended within 5 mm
+    /// of the handle, 69 with the tilt. On 96 default candidates each (`cargo run -p
+    /// dexgrasp-synth --example tune -- OBJECT PART wrap 96 '{"init":{"shaft_tilt":0}}'`),
+    /// 0 → 0.3 rad with the 2 mm self-penetration allowance (`energy.spen_allowance`): the
+    /// quick check hammer handle 22 → 58, bottle body 72 → 91, mug body 43 → 60, pan handle
+    /// 8 → 9; valid 47 → 54, 73 → 90, 54 → 63, 2 → 1. 0.1 / 0.2 / 0.25 / 0.4 rad gave 187 /
+    /// 216 / 206 / 212 quick and 200 / 210 / 197 / 202 valid over those four rows, against 218
+    /// and 208 at 0.3; turned the other way (−0.3 rad) the little fingertip is left off
+    /// instead of the thumb (hammer handle: 5 of 48 thumb tips within 5 mm, 37 little tips).
+    pub shaft_tilt: f64,
+    /// `shaft_tilt` for pinches, radians (0). A pinch holds the shaft between the thumb and two
+    /// fingertips in front of the palm; tilted by 0.2 rad, 42 hammer-handle pinches of 96 passed
+    /// the quick check against 64, with 51 valid against 45, and the bottle-body pinches kept
+    /// 61 valid against 68. Turned the other way (−0.2 rad) more pass the quick check (hammer
+    /// handle 83, pan handle 76 against 62) but fewer hold (hammer handle 37 valid, bottle body
+    /// 52; −0.4 rad: 26 and 35).
+    pub shaft_tilt_pinch: f64,
+}
+
+impl InitConfig {
+    /// The initial-pose settings for grasps of `style`: pinches take `shaft_tilt_pinch` as
+    /// their shaft tilt.
+    pub fn for_style(&self, style: Style) -> InitConfig {
+        let mut config = self.clone();
+        if style == Style::Pinch {
+            config.shaft_tilt = self.shaft_tilt_pinch;
+        }
+        config
+    }
 }
 
 impl Default for InitConfig {
@@ -335,6 +389,8 @@ impl Default for InitConfig {
             pad_thickness: 0.04,
             away_from_other_parts_cos: 0.0,
             other_part_clearance: 0.03,
+            shaft_tilt: 0.3,
+            shaft_tilt_pinch: 0.0,
         }
     }
 }
@@ -394,6 +450,7 @@ impl SynthConfig {
             ("energy.w_spen", e.w_spen),
             ("energy.w_spen_pinch", e.w_spen_pinch),
             ("energy.spen_allowance", e.spen_allowance),
+            ("energy.spen_allowance_pinch", e.spen_allowance_pinch),
             ("energy.w_dir", e.w_dir),
             ("energy.w_palm", e.w_palm),
             ("energy.w_palm_pinch", e.w_palm_pinch),
@@ -436,6 +493,15 @@ impl SynthConfig {
                 "init.away_from_other_parts_cos = {} must be ≥ −1 (1 or more turns the rule off)",
                 i.away_from_other_parts_cos
             )));
+        }
+        for (name, value) in
+            [("init.shaft_tilt", i.shaft_tilt), ("init.shaft_tilt_pinch", i.shaft_tilt_pinch)]
+        {
+            if !(value.is_finite() && value.abs() <= std::f64::consts::FRAC_PI_2) {
+                return Err(SynthError::InvalidConfig(format!(
+                    "{name} = {value} rad must lie in [−π/2, π/2] (a quarter turn either way)"
+                )));
+            }
         }
         if !(i.other_part_clearance.is_finite() && i.other_part_clearance >= 0.0) {
             return Err(SynthError::InvalidConfig(format!(
@@ -535,15 +601,36 @@ mod tests {
             w_spen_pinch: 90.0,
             pen_allowance: 0.003,
             pen_allowance_pinch: 0.0005,
+            spen_allowance: 0.0025,
+            spen_allowance_pinch: 0.0001,
             ..EnergyConfig::default()
         };
         assert_eq!(config.for_style(Style::Wrap), config);
         let pinch = config.for_style(Style::Pinch);
-        assert_eq!((pinch.w_palm, pinch.w_spen, pinch.pen_allowance), (0.5, 90.0, 0.0005));
         assert_eq!(
-            EnergyConfig { w_palm: 7.0, w_spen: 170.0, pen_allowance: 0.003, ..pinch },
+            (pinch.w_palm, pinch.w_spen, pinch.pen_allowance, pinch.spen_allowance),
+            (0.5, 90.0, 0.0005, 0.0001)
+        );
+        assert_eq!(
+            EnergyConfig {
+                w_palm: 7.0,
+                w_spen: 170.0,
+                pen_allowance: 0.003,
+                spen_allowance: 0.0025,
+                ..pinch
+            },
             config
         );
+    }
+
+    #[test]
+    fn pinches_take_their_own_shaft_tilt_and_nothing_else_changes() {
+        let config =
+            InitConfig { shaft_tilt: 0.25, shaft_tilt_pinch: -0.1, ..InitConfig::default() };
+        assert_eq!(config.for_style(Style::Wrap), config);
+        let pinch = config.for_style(Style::Pinch);
+        assert_eq!(pinch.shaft_tilt, -0.1);
+        assert_eq!(InitConfig { shaft_tilt: 0.25, ..pinch }, config);
     }
 
     #[test]
@@ -570,6 +657,14 @@ mod tests {
         let mut bad = SynthConfig::default();
         bad.energy.fc_resolve_every = 0;
         assert!(bad.validate().is_err());
+        for tilt in [f64::NAN, 1.6, -1.6, f64::INFINITY] {
+            let mut bad = SynthConfig::default();
+            bad.init.shaft_tilt = tilt;
+            assert!(bad.validate().is_err(), "shaft_tilt {tilt}");
+            let mut bad = SynthConfig::default();
+            bad.init.shaft_tilt_pinch = tilt;
+            assert!(bad.validate().is_err(), "shaft_tilt_pinch {tilt}");
+        }
         for cos in [f64::NAN, -1.5] {
             let mut bad = SynthConfig::default();
             bad.init.away_from_other_parts_cos = cos;

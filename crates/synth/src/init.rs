@@ -11,7 +11,10 @@
 //! - **L-shaped**: same points; palm front facing `−n`, "up" from the grasp point towards the
 //!   part's box centre (projected off `n`; `p̂` when that is degenerate).
 //! - **shaft-like**: same points; palm front facing `−n`, the purlicue (the palm's thumb–little
-//!   axis) along `±p̂` (sign at random: both hand orientations around a shaft are valid).
+//!   axis) along `±p̂` (sign at random: both hand orientations around a shaft are valid), then
+//!   turned about the palm's front normal by [`InitConfig::shaft_tilt`] so that the shaft runs
+//!   from the heel of the palm's little-finger side towards the index knuckle (wraps: 0.3 rad;
+//!   pinches: 0).
 //!
 //! Open choices, documented here and in [`InitConfig`]: the grasp point is drawn uniformly from
 //! the part's surface samples that pass the normal test, face away from the parts beside it and
@@ -304,6 +307,13 @@ pub fn initial_pose(
         }
     };
     let mut rotation = frame.rotation_onto(&front, &up);
+    if part.category == PartCategory::ShaftLike && config.shaft_tilt != 0.0 {
+        // Turning the hand by −θ about its front normal turns the shaft, in the hand's frame,
+        // by +θ: from the side axis (towards the little finger) towards −up (the wrist), so its
+        // little-finger end moves to the heel of the palm.
+        rotation = UnitQuaternion::from_axis_angle(&Unit::new_normalize(front), -config.shaft_tilt)
+            * rotation;
+    }
     let jitter = Vector3::new(
         rng.gen_range(-1.0..=1.0),
         rng.gen_range(-1.0..=1.0),
@@ -517,6 +527,63 @@ mod tests {
             let thumb = (tips[0] - grasp.0).dot(&up);
             let index = (tips[1] - grasp.0).dot(&up);
             assert!(thumb < -0.01 && index > 0.01, "{style}: thumb {thumb}, index {index}");
+        }
+    }
+
+    /// Without jitter, a shaft-like part's palm faces the grasp point with the shaft along the
+    /// palm's thumb–little axis; `shaft_tilt` turns the hand about its front normal so that, in
+    /// the hand's frame, the shaft's little-finger end moves towards the wrist by that angle,
+    /// and the anchor stays where it was.
+    #[test]
+    fn the_shaft_tilt_runs_the_shaft_from_the_palms_heel_to_the_index_knuckle() {
+        let hand = HandModel::builtin("shadow_right").expect("built-in hand");
+        let frame = PalmFrame::new(&hand, Style::Wrap);
+        let canonical = hand.canonical_joints(Style::Wrap);
+        // The palm frame's side axis points from the index finger towards the little finger.
+        let kin =
+            hand.forward_kinematics(&HandPose::new(Isometry3::identity(), canonical.to_vec()));
+        let knuckle = |finger: Finger| {
+            let link = hand.links().iter().position(|l| l.finger == finger).expect("finger");
+            kin.link_in_world[link].translation.vector
+        };
+        let across = (knuckle(Finger::Little) - knuckle(Finger::Index)).dot(&frame.side_in_palm);
+        assert!(across > 0.05, "index → little along the side axis: {across}");
+
+        let part = shaft();
+        let grasp = (Point3::new(0.05, 0.015, 0.0), Vector3::y());
+        for tilt in [0.0, 0.3, -0.2] {
+            let config = InitConfig {
+                sideways_jitter: 0.0,
+                rotation_jitter: 0.0,
+                joint_jitter: 0.0,
+                shaft_tilt: tilt,
+                ..InitConfig::default()
+            };
+            let mut rng = crate::rng::pose_rng(5, 2);
+            let pose = initial_pose(
+                &hand,
+                canonical,
+                &frame,
+                &part,
+                grasp,
+                Anchor::Palm,
+                2,
+                &mut rng,
+                &config,
+            );
+            let rotation = pose.palm_in_object.rotation;
+            assert!((rotation * frame.front_in_palm + grasp.1).norm() < 1e-12, "faces the point");
+            let palm_point = pose.palm_in_object * frame.point_in_palm;
+            let out = (palm_point - grasp.0).dot(&grasp.1);
+            assert!((palm_point - grasp.0 - grasp.1 * out).norm() < 1e-12, "anchor on the normal");
+            // The shaft (x) in the hand's frame, its little-finger end chosen.
+            let mut shaft = rotation.inverse() * Vector3::x();
+            if shaft.dot(&frame.side_in_palm) < 0.0 {
+                shaft = -shaft;
+            }
+            assert!(shaft.dot(&frame.front_in_palm).abs() < 1e-12, "in the palm's plane");
+            let angle = (-shaft.dot(&frame.up_in_palm)).atan2(shaft.dot(&frame.side_in_palm));
+            assert!((angle - tilt).abs() < 1e-9, "tilt {tilt}: the shaft turned by {angle}");
         }
     }
 

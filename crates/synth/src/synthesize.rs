@@ -46,6 +46,7 @@ pub struct SynthSetup<'a> {
     barrier: BarrierField,
     grasp_points: Vec<(Point3<f64>, Vector3<f64>)>,
     part_field: Option<PartField>,
+    /// The run's configuration, with `init` resolved for the style (`InitConfig::for_style`).
     config: SynthConfig,
     /// What initial poses placed by the palm (thin parts) start from and are optimised with.
     palm_start: StartSettings,
@@ -149,7 +150,7 @@ impl<'a> SynthSetup<'a> {
                 .energy
                 .tips_to_part
                 .then(|| PartField(object.part_distance_grid(part))),
-            config: config.clone(),
+            config: SynthConfig { init: config.init.for_style(style), ..config.clone() },
             palm_start: start(Anchor::Palm),
             pads_start: start(Anchor::Pads),
         })

@@ -185,6 +185,7 @@ fn brute_force_pen_spen(
     ball: &Ball,
     state: &PoseState,
     allowance: f64,
+    spen_allowance: f64,
 ) -> (f64, f64) {
     let pose = dexgrasp_synth::to_pose(state);
     let kin = hand.forward_kinematics(&pose);
@@ -200,7 +201,9 @@ fn brute_force_pen_spen(
         .self_collision_pairs()
         .iter()
         .map(|&(a, b)| {
-            (spheres[a].radius + spheres[b].radius - (centers[a] - centers[b]).norm()).max(0.0)
+            // Each sphere shrunk by half the allowance (not below a point).
+            let radius = |i: usize| (spheres[i].radius - 0.5 * spen_allowance).max(0.0);
+            (radius(a) + radius(b) - (centers[a] - centers[b]).norm()).max(0.0)
         })
         .sum();
     (pen, spen)
@@ -237,7 +240,8 @@ fn the_sphere_broad_phase_leaves_pen_and_spen_unchanged() {
             joints,
         };
         let terms = problem.terms(&state, true, None);
-        let (pen, spen) = brute_force_pen_spen(&hand, &ball, &state, config.pen_allowance);
+        let (pen, spen) =
+            brute_force_pen_spen(&hand, &ball, &state, config.pen_allowance, config.spen_allowance);
         assert!((terms.pen - pen).abs() <= 1e-12 * (1.0 + pen), "pen {} vs {pen}", terms.pen);
         assert!((terms.spen - spen).abs() <= 1e-12 * (1.0 + spen), "spen {} vs {spen}", terms.spen);
         active_pen += usize::from(pen > 0.0);
@@ -322,7 +326,7 @@ fn the_self_penetration_allowance_discounts_each_overlapping_pair() {
     let state =
         PoseState { translation: Vector3::zeros(), rotation: UnitQuaternion::identity(), joints };
     let allowance = 0.002;
-    let (_, full) = brute_force_pen_spen(&hand, &ball, &state, 0.0);
+    let (_, full) = brute_force_pen_spen(&hand, &ball, &state, 0.0, 0.0);
     let pose = dexgrasp_synth::to_pose(&state);
     let kin = hand.forward_kinematics(&pose);
     let spheres = hand.collision_spheres();

@@ -146,16 +146,28 @@ fn an_accepted_bottle_body_pinch_holds_for_the_full_push_in_all_six_directions_f
     }
 }
 
-/// How many of the first 16 `config` pinches (seed 0) on `part` pass the quick check.
-fn pinches_passing(
-    hand: &HandModel,
-    object: &dexgrasp_mesh::PreparedObject,
+/// One example part and grasp style with the built-in hand, for counting how many of the first
+/// 16 grasps (seed 0) pass the quick check under a configuration.
+struct QuickCheck {
+    hand: HandModel,
+    object: dexgrasp_mesh::PreparedObject,
     part: usize,
-    config: &SynthConfig,
-) -> usize {
-    let candidates =
-        synthesize(object, hand, part, Style::Pinch, 0..16, 0, config).expect("synthesis");
-    candidates.iter().filter(|c| assess(object, hand, part, Style::Pinch, &c.pose).passes()).count()
+    style: Style,
+}
+
+impl QuickCheck {
+    fn new(name: &str, mesh: dexgrasp_mesh::RawMesh, part_name: &str, style: Style) -> Self {
+        let (hand, object, part) = example_part(name, mesh, part_name);
+        Self { hand, object, part, style }
+    }
+
+    /// How many of the first 16 `config` grasps pass the quick check.
+    fn passing(&self, config: &SynthConfig) -> usize {
+        let (hand, object, part, style) = (&self.hand, &self.object, self.part, self.style);
+        let candidates =
+            synthesize(object, hand, part, style, 0..16, 0, config).expect("synthesis");
+        candidates.iter().filter(|c| assess(object, hand, part, style, &c.pose).passes()).count()
+    }
 }
 
 /// `config` with every pinch starting from the canonical pinch's fully opposed thumb, on thin
@@ -175,12 +187,11 @@ fn with_opposed_thumb(hand: &HandModel, mut config: SynthConfig) -> SynthConfig 
 /// only 6 are valid, against 96 and 68 from the pads.
 #[test]
 fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
-    let (hand, object, part) = example_part("bottle", examples::bottle(), "body");
-    let passing = |config: &SynthConfig| pinches_passing(&hand, &object, part, config);
-    let pads = passing(&SynthConfig::default());
+    let check = QuickCheck::new("bottle", examples::bottle(), "body", Style::Pinch);
+    let pads = check.passing(&SynthConfig::default());
     let mut palm_config = SynthConfig::default();
     palm_config.init.pad_thickness = 10.0;
-    let palm = passing(&with_opposed_thumb(&hand, palm_config));
+    let palm = check.passing(&with_opposed_thumb(&check.hand, palm_config));
     assert!(pads >= 12, "{pads} of 16 pad-anchored pinches pass the quick check");
     assert!(palm <= 6, "{palm} of 16 palm-anchored pinches pass the quick check");
 }
@@ -192,12 +203,32 @@ fn pad_anchored_pinches_bring_the_thumb_to_a_thick_part() {
 /// pinches: quick quality 64 against 3, 45 valid against 13; on these 16, 10 against 1).
 #[test]
 fn thin_part_pinches_bring_the_thumb_to_a_hammer_handle() {
-    let (hand, object, part) = example_part("hammer", examples::hammer(), "handle");
-    let passing = |config: &SynthConfig| pinches_passing(&hand, &object, part, config);
-    let thin = passing(&SynthConfig::default());
-    let opposed = passing(&with_opposed_thumb(&hand, SynthConfig::default()));
+    let check = QuickCheck::new("hammer", examples::hammer(), "handle", Style::Pinch);
+    let thin = check.passing(&SynthConfig::default());
+    let opposed = check.passing(&with_opposed_thumb(&check.hand, SynthConfig::default()));
     assert!(thin >= 7, "{thin} of 16 thin-part pinches pass the quick check");
     assert!(opposed <= 3, "{opposed} of 16 opposed-thumb pinches pass the quick check");
+}
+
+/// Wraps round a hammer handle start with the handle across the palm from the heel of its
+/// little-finger side towards the index knuckle (`init.shaft_tilt`), and their fingers may lie
+/// against one another as the links do (`energy.spen_allowance`): every fingertip reaches the
+/// handle. With the handle along the palm's thumb–little axis the thumb stops beyond the
+/// handle's far side, and with the collision spheres kept apart the little finger stops against
+/// the ring finger (on 96 wraps: the quick check passes 58 with both, 22 untilted, 0 with the
+/// spheres apart; 54, 47 and 31 valid; on these 16: 9, 4 and 0).
+#[test]
+fn tilted_wraps_bring_every_fingertip_to_a_hammer_handle() {
+    let check = QuickCheck::new("hammer", examples::hammer(), "handle", Style::Wrap);
+    let tilted = check.passing(&SynthConfig::default());
+    let mut straight = SynthConfig::default();
+    straight.init.shaft_tilt = 0.0;
+    let mut apart = SynthConfig::default();
+    apart.energy.spen_allowance = 0.0;
+    let (straight, apart) = (check.passing(&straight), check.passing(&apart));
+    assert!(tilted >= 7, "{tilted} of 16 default wraps pass the quick check");
+    assert!(straight <= 5, "{straight} of 16 untilted wraps pass the quick check");
+    assert!(apart <= 1, "{apart} of 16 wraps with the spheres apart pass the quick check");
 }
 
 /// The default solver budget (8 substeps × 4 PGS iterations) is strict, not lenient: rapier's
@@ -206,8 +237,9 @@ fn thin_part_pinches_bring_the_thumb_to_a_hammer_handle() {
 /// accepted with four times the iterations (near convergence: `docs/validation.md`, "Solver
 /// budget"). Measured on 96 default hammer-handle wraps (`TUNE_CONTACTS=96 cargo run -p
 /// dexgrasp-synth --example tune -- hammer handle wrap 96`, and with
-/// `TUNE_VALIDATE='{"sim":{"solver_iterations":32}}'`): 47 accepted at 8 substeps, 55 at 32, none
-/// accepted at 8 and rejected at 32 (before grasp points kept clear of the head: 32, 40 at 48;
+/// `TUNE_VALIDATE='{"sim":{"solver_iterations":32}}'`): 54 accepted at 8 substeps, 73 at 32, none
+/// accepted at 8 and rejected at 32 (before the tilted wraps: 47, 55 at 32; before grasp points
+/// kept clear of the head: 32, 40 at 48;
 /// with the links at 1000 kg/m³: 20, 35 at 32, 36 at 48 and 96, and again none accepted at 8
 /// and rejected with more iterations).
 #[test]
