@@ -31,6 +31,24 @@ pub fn barrier_derivative(d: f64, threshold: f64) -> f64 {
     -2.0 * (d - threshold) * (d / threshold).ln() - (d - threshold).powi(2) / d
 }
 
+/// `b(d, d_thr)` and `∂b/∂d` together, with one logarithm: the same values as [`barrier`] and
+/// [`barrier_derivative`].
+#[inline]
+fn barrier_with_derivative(d: f64, threshold: f64) -> (f64, f64) {
+    if d >= threshold {
+        return (0.0, 0.0);
+    }
+    let clamped = d.max(MIN_DISTANCE);
+    let ln = (clamped / threshold).ln();
+    let value = -(clamped - threshold).powi(2) * ln;
+    let derivative = if d < MIN_DISTANCE {
+        0.0
+    } else {
+        -2.0 * (d - threshold) * ln - (d - threshold).powi(2) / d
+    };
+    (value, derivative)
+}
+
 /// The samples outside the target part, bucketed in a uniform grid of cells at least `d_thr`
 /// wide so a query visits only the 27 cells around the tip.
 #[derive(Debug, Clone)]
@@ -130,9 +148,10 @@ impl BarrierField {
                         continue;
                     }
                     let d = d_sq.sqrt();
-                    value += barrier(d, self.threshold);
+                    let (b, derivative) = barrier_with_derivative(d, self.threshold);
+                    value += b;
                     if d >= MIN_DISTANCE {
-                        *grad += barrier_derivative(d, self.threshold) / d * delta;
+                        *grad += derivative / d * delta;
                     }
                 }
             }
@@ -154,6 +173,10 @@ mod tests {
         let d: f64 = 0.005;
         assert!((barrier(d, t) - (-(0.015f64).powi(2) * 0.25f64.ln())).abs() < 1e-15);
         assert!(barrier(0.001, t) > barrier(0.01, t));
+        for d in [0.0, 5e-7, 1e-6, 0.0005, 0.003, 0.011, 0.0199, 0.02, 0.05] {
+            let fused = barrier_with_derivative(d, t);
+            assert_eq!(fused, (barrier(d, t), barrier_derivative(d, t)), "{d}: the same values");
+        }
         for d in [0.0005, 0.003, 0.011, 0.0199] {
             let h = 1e-8;
             let fd = (barrier(d + h, t) - barrier(d - h, t)) / (2.0 * h);
