@@ -162,6 +162,8 @@ pub struct GraspProblem<'a, F: ObjectField> {
     d_centers: Vec<Vector3<f64>>,
     d_spen: Vec<Vector3<f64>>,
     d_bar_links: Vec<Vector3<f64>>,
+    // `∂E_limit/∂q`, one entry per joint.
+    d_joints: Vec<f64>,
 }
 
 impl<'a, F: ObjectField> GraspProblem<'a, F> {
@@ -214,6 +216,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             ],
             d_centers: vec![Vector3::zeros(); spheres.len()],
             d_spen: vec![Vector3::zeros(); spheres.len()],
+            d_joints: vec![0.0; hand.num_joints()],
             d_bar_links: vec![Vector3::zeros(); spheres.len()],
         })
     }
@@ -419,14 +422,8 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         }
 
         // E_limit.
-        let n_joints = self.hand.num_joints();
-        let mut d_joints = vec![0.0; if want_grad { n_joints } else { 0 }];
-        let e_limit = if want_grad {
-            limit_energy(&state.joints, self.hand.joint_limits(), &mut d_joints)
-        } else {
-            let mut scratch = vec![0.0; n_joints];
-            limit_energy(&state.joints, self.hand.joint_limits(), &mut scratch)
-        };
+        self.d_joints.iter_mut().for_each(|d| *d = 0.0);
+        let e_limit = limit_energy(&state.joints, self.hand.joint_limits(), &mut self.d_joints);
 
         let total = c.w_fc * e_fc
             + c.w_bar * e_bar
@@ -465,7 +462,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
                 }
             }
             self.pull_back(&state.translation, grad);
-            for (j, d) in d_joints.iter().enumerate() {
+            for (j, d) in self.d_joints.iter().enumerate() {
                 grad[6 + j] += c.w_reg * c.w_limit * d;
             }
         }

@@ -100,12 +100,19 @@ fn solve_pinned(
     let half_gradient =
         |f: &[f64; MAX_CONTACTS], j: usize| (0..n).map(|i| at(j, i) * f[i]).sum::<f64>();
 
+    // The free set and the Cholesky block live on the stack across iterations: the block's
+    // `nf × nf` entries that `cholesky_solve` reads are all written before each solve.
+    let mut free_set = [0usize; MAX_CONTACTS];
+    let mut h = [0.0; MAX_CONTACTS * MAX_CONTACTS];
     for _ in 0..8 * MAX_CONTACTS {
-        let free: Vec<usize> = (0..n).filter(|&j| j != k && status[j] == Bound::Free).collect();
+        let mut nf = 0;
+        for j in (0..n).filter(|&j| j != k && status[j] == Bound::Free) {
+            free_set[nf] = j;
+            nf += 1;
+        }
+        let free = &free_set[..nf];
         if !free.is_empty() {
             // Unconstrained minimiser over the free set: M_FF x_F = −(M_F· f with free entries zeroed).
-            let nf = free.len();
-            let mut h = [0.0; MAX_CONTACTS * MAX_CONTACTS];
             let mut rhs = [0.0; MAX_CONTACTS];
             for (a, &i) in free.iter().enumerate() {
                 for (b, &j) in free.iter().enumerate() {
