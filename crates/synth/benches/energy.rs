@@ -9,6 +9,14 @@
 //! other extreme, sixteen initial poses in turn, where little remembered helps.
 //!
 //! `cargo bench -p dexgrasp-synth --bench energy -- --warm-up-time 1 --measurement-time 3`
+//!
+//! On a host whose timings drift by more than a change moves them, count instructions instead:
+//! `valgrind --tool=callgrind --toggle-collect='*GraspProblem*terms*' target/debug/dexgrasp
+//! synth examples/objects/mug/object.toml --part handle --style wrap --inits 4 --threads 1
+//! --out /tmp/x.jsonl` counts what the evaluations of four optimisations execute (deterministic;
+//! its output must stay byte-identical for a change that claims the same values). It counted
+//! 632.6 M, then 587.9 M once the barrier took one logarithm per sample and the evaluation
+//! stopped allocating.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use dexgrasp_hand::{HandModel, Style};
