@@ -6,9 +6,15 @@
 //! with the force QP re-solved on every call. The problem remembers where it last evaluated the
 //! object field (its exact culls skip spheres known to be clear), so a benchmark repeating one
 //! state would time a case optimisation never sees; `energy_and_gradient_wrap_cold` times the
-//! other extreme, sixteen initial poses in turn, where little remembered helps.
+//! other extreme, sixteen initial poses in turn, where little remembered helps (the force QP's
+//! warm start too: it starts each solve where the last ended).
 //!
 //! `cargo bench -p dexgrasp-synth --bench energy -- --warm-up-time 1 --measurement-time 3`
+//!
+//! On a 2-core AMD EPYC of CPU family 26 (Zen 5): `energy_and_gradient_wrap` 9.5 µs (13.1 µs
+//! with every force QP started cold), `_cold` 6.3 µs, `_pinch` 6.0 µs, `_tips_on_the_grid`
+//! 9.9 µs; the 7-contact QP 1.93 µs cold, 0.77 µs warm (`force_qp_active_set_7_warm`), clarabel
+//! 216 µs. A 2-core EPYC of family 25 ran the wrap evaluation at 26–29 µs before the warm start.
 //!
 //! On a host whose timings drift by more than a change moves them, count instructions instead:
 //! `valgrind --tool=callgrind --toggle-collect='*GraspProblem*terms*' target/debug/dexgrasp
@@ -16,14 +22,15 @@
 //! --out /tmp/x.jsonl` counts what the evaluations of four optimisations execute (deterministic;
 //! its output must stay byte-identical for a change that claims the same values). It counted
 //! 632.6 M, then 587.9 M once the barrier took one logarithm per sample and the evaluation
-//! stopped allocating.
+//! stopped allocating, then 522.1 M with the force QP warm-started (its output changes: the
+//! QP's forces round differently).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use dexgrasp_hand::{HandModel, Style};
 use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig};
 use dexgrasp_synth::energy::fc::wrench_columns;
 use dexgrasp_synth::energy::fc_clarabel::solve_forces_clarabel;
-use dexgrasp_synth::energy::fc_qp::solve_forces;
+use dexgrasp_synth::energy::fc_qp::{solve_forces, solve_forces_warm, WarmStart};
 use dexgrasp_synth::optim::{minimise, Objective, PoseState};
 use dexgrasp_synth::{to_state, GraspProblem, ObjectField, SynthConfig, SynthSetup};
 use nalgebra::{Point3, Vector3};
@@ -101,6 +108,21 @@ fn bench_energy(c: &mut Criterion) {
     let (cols, n) = wrench_columns(&points, &normals, &Point3::origin());
     c.bench_function("force_qp_active_set_7", |b| {
         b.iter(|| black_box(solve_forces(black_box(&cols[..n]))))
+    });
+    // The same set and one whose contacts moved by about a millimetre, in turn, each solve
+    // started where the last ended (as consecutive optimiser steps solve it).
+    let mut moved = cols;
+    for (i, column) in moved[..n].iter_mut().enumerate() {
+        column.iter_mut().enumerate().for_each(|(j, x)| *x += 1e-3 * ((i + j) as f64).sin());
+    }
+    let mut warm = WarmStart::default();
+    let mut turn = false;
+    c.bench_function("force_qp_active_set_7_warm", |b| {
+        b.iter(|| {
+            turn = !turn;
+            let columns = if turn { &moved[..n] } else { &cols[..n] };
+            black_box(solve_forces_warm(black_box(columns), &mut warm))
+        })
     });
     c.bench_function("force_qp_clarabel_7", |b| {
         b.iter(|| black_box(solve_forces_clarabel(black_box(&cols[..n]))))

@@ -31,8 +31,8 @@ use crate::config::EnergyConfig;
 use crate::energy::barrier::BarrierField;
 use crate::energy::direction::direction_energy;
 use crate::energy::distance::{distance_energy, DistanceSample};
-use crate::energy::fc::{fc_energy, fc_forces};
-use crate::energy::fc_qp::{ForceSolution, MAX_CONTACTS};
+use crate::energy::fc::{fc_energy, fc_forces_warm};
+use crate::energy::fc_qp::{ForceSolution, WarmStart, MAX_CONTACTS};
 use crate::energy::limit::limit_energy;
 use crate::energy::penetration::penetration_energy;
 use crate::energy::self_penetration::self_penetration_energy;
@@ -143,6 +143,10 @@ pub struct GraspProblem<'a, F: ObjectField> {
     kin: Kinematics,
     pose: HandPose,
     forces: ForceSolution,
+    // Where the last force QP's box QPs ended: the start of the next (`solve_forces_warm`).
+    // Each initial pose is optimised by a problem of its own, so the forces depend only on
+    // that pose's own sequence of evaluations.
+    fc_warm: WarmStart,
     // Per-link pulled-back force and moment (world frame).
     link_force: Vec<Vector3<f64>>,
     link_moment: Vec<Vector3<f64>>,
@@ -202,6 +206,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             kin: Kinematics::with_sizes(n_links, hand.num_joints()),
             pose: HandPose::new(Isometry3::identity(), vec![0.0; hand.num_joints()]),
             forces: ForceSolution::ones(contacts.len()),
+            fc_warm: WarmStart::default(),
             link_force: vec![Vector3::zeros(); n_links],
             link_moment: vec![Vector3::zeros(); n_links],
             link_bounds: link_bounds(hand, config.pen_allowance),
@@ -272,12 +277,13 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
 
         // E_fc.
         if refresh_forces {
-            self.forces = fc_forces(
+            self.forces = fc_forces_warm(
                 &points[..n],
                 &contact_normals[..n],
                 &self.torque_origin,
                 c.tau_fc,
                 c.tau_f,
+                &mut self.fc_warm,
             );
         }
         let mut d_points = [Vector3::zeros(); MAX_CONTACTS];

@@ -17,7 +17,7 @@
 
 use nalgebra::{Point3, Vector3};
 
-use super::fc_qp::{solve_forces, ForceSolution, MAX_CONTACTS};
+use super::fc_qp::{solve_forces_warm, ForceSolution, WarmStart, MAX_CONTACTS};
 
 /// Wrench columns `aᵢ = [cᵢ; (xᵢ − o) × cᵢ]` of the contacts.
 pub fn wrench_columns(
@@ -54,8 +54,21 @@ pub fn fc_forces(
     tau_fc: f64,
     tau_f: f64,
 ) -> ForceSolution {
+    fc_forces_warm(points, normals, origin, tau_fc, tau_f, &mut WarmStart::default())
+}
+
+/// [`fc_forces`] with the QP warm-started from, and recorded into, `warm`
+/// ([`super::fc_qp::solve_forces_warm`]).
+pub fn fc_forces_warm(
+    points: &[Point3<f64>],
+    normals: &[Vector3<f64>],
+    origin: &Point3<f64>,
+    tau_fc: f64,
+    tau_f: f64,
+    warm: &mut WarmStart,
+) -> ForceSolution {
     let (columns, n) = wrench_columns(points, normals, origin);
-    choose_forces(&solve_forces(&columns[..n]), tau_fc, tau_f)
+    choose_forces(&solve_forces_warm(&columns[..n], warm), tau_fc, tau_f)
 }
 
 /// `E_fc = ‖Σ fᵢ aᵢ‖₂` for fixed forces, with its gradient with respect to every contact point
@@ -92,6 +105,7 @@ pub fn fc_energy(
 
 #[cfg(test)]
 mod tests {
+    use super::super::fc_qp::solve_forces;
     use super::*;
     use rand::{Rng, SeedableRng};
 

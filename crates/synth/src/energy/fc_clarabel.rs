@@ -80,7 +80,7 @@ pub fn solve_forces_clarabel(columns: &[[f64; 6]]) -> Result<ForceSolution, Synt
 
 #[cfg(test)]
 mod tests {
-    use super::super::fc_qp::solve_forces;
+    use super::super::fc_qp::{solve_forces, solve_forces_warm, WarmStart};
     use super::*;
     use rand::{Rng, SeedableRng};
 
@@ -137,6 +137,51 @@ mod tests {
             let max = fast.forces().iter().cloned().fold(0.0, f64::max);
             assert!((max - 1.0).abs() < 1e-12);
             assert!(fast.forces().iter().all(|f| (0.0..=1.0).contains(f)));
+        }
+    }
+
+    /// Solves warm-started from the previous solve, as an optimisation makes them: contact sets
+    /// that drift a little per step, now and then replaced by an unrelated set or one of another
+    /// size (a start far from, or of no use to, the new problem). Every solve reaches the
+    /// minimum clarabel and a cold start find.
+    #[test]
+    fn warm_started_solves_match_clarabel_and_cold_starts_along_moving_contact_sets() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let mut warm = WarmStart::default();
+        let mut cols = random_columns(&mut rng, 7);
+        for step in 0..400 {
+            if step % 50 == 49 {
+                let n = [3, 5, 7, 9][step / 50 % 4];
+                cols = random_columns(&mut rng, n);
+            } else if step % 50 == 24 {
+                cols = random_columns(&mut rng, cols.len());
+            } else {
+                for column in &mut cols {
+                    column.iter_mut().for_each(|x| *x += rng.gen_range(-0.01..0.01));
+                }
+            }
+            let n = cols.len();
+            let resumed = solve_forces_warm(&cols, &mut warm);
+            let cold = solve_forces(&cols);
+            let reference = solve_forces_clarabel(&cols).unwrap();
+            let value = resumed.residual.powi(2);
+            let (cold_value, reference_value) = (cold.residual.powi(2), reference.residual.powi(2));
+            assert!(
+                (value - cold_value).abs() <= 1e-10 * (1.0 + cold_value),
+                "step {step} (n = {n}): warm {} vs cold {}",
+                resumed.residual,
+                cold.residual
+            );
+            assert!(
+                value <= reference_value + 1e-7 && reference_value <= value + 1e-6,
+                "step {step} (n = {n}): warm {} vs clarabel {}",
+                resumed.residual,
+                reference.residual
+            );
+            let max = resumed.forces().iter().cloned().fold(0.0, f64::max);
+            assert!((max - 1.0).abs() < 1e-12, "step {step}: max force {max}");
+            assert!(resumed.forces().iter().all(|f| (0.0..=1.0).contains(f)), "step {step}");
+            assert_eq!(resumed.forces().len(), n);
         }
     }
 }

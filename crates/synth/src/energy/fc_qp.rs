@@ -15,6 +15,16 @@
 //! and release the bound variable whose multiplier has the wrong sign, until the KKT conditions
 //! hold. It terminates in a handful of steps on these ≤ 11-variable problems and is tested
 //! against clarabel ([`super::fc_clarabel`]).
+//!
+//! **Warm starts.** An optimisation re-solves the QP at every step for contacts that moved by
+//! millimetres, and the active set of each box QP rarely changes from one step to the next.
+//! [`solve_forces_warm`] starts each box QP from the forces and bounds the previous solve of
+//! the same contact count ended with (any feasible point and working set is a valid start for
+//! the primal method), so most box QPs take one factorisation and one KKT check instead of
+//! adding their free variables one at a time from `f = e_k`. The KKT point it reaches is the
+//! same box QP's minimiser; only the rounding differs, and where contacts are redundant (seven
+//! wrench columns in six dimensions) the forces along the near-null direction of `M` may settle
+//! differently at the same residual.
 
 /// Most contacts a force QP handles (the Shadow Hand's wrap set has 7).
 pub const MAX_CONTACTS: usize = 12;
@@ -58,41 +68,79 @@ fn gram(columns: &[[f64; 6]]) -> [f64; MAX_CONTACTS * MAX_CONTACTS] {
 }
 
 /// Solves the force QP for the given wrench columns (at most [`MAX_CONTACTS`]; extra columns
-/// are ignored).
+/// are ignored), every box QP from `f = e_k`.
 pub fn solve_forces(columns: &[[f64; 6]]) -> ForceSolution {
+    solve_forces_warm(columns, &mut WarmStart::default())
+}
+
+/// Where the box QPs of the last solve ended, per pinned contact: the start of the next solve
+/// with as many contacts ([`solve_forces_warm`]). The default is empty (a cold start).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WarmStart {
+    /// Contact count of the solve recorded; 0 when none is.
+    count: usize,
+    forces: [[f64; MAX_CONTACTS]; MAX_CONTACTS],
+    status: [[Bound; MAX_CONTACTS]; MAX_CONTACTS],
+}
+
+impl Default for WarmStart {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            forces: [[0.0; MAX_CONTACTS]; MAX_CONTACTS],
+            status: [[Bound::Lower; MAX_CONTACTS]; MAX_CONTACTS],
+        }
+    }
+}
+
+/// [`solve_forces`], each box QP started where the same box QP of `warm` ended when `warm`
+/// holds a solve of as many contacts (else from `f = e_k`); `warm` then holds this solve.
+pub fn solve_forces_warm(columns: &[[f64; 6]], warm: &mut WarmStart) -> ForceSolution {
     let n = columns.len().min(MAX_CONTACTS);
     let m = gram(&columns[..n]);
     let mut best = ForceSolution { forces: [0.0; MAX_CONTACTS], count: n, residual: f64::INFINITY };
     let mut best_value = f64::INFINITY;
+    let resume = warm.count == n;
     for k in 0..n {
-        let (forces, value) = solve_pinned(&m, n, k);
+        let (mut f, mut status) = if resume {
+            (warm.forces[k], warm.status[k])
+        } else {
+            let mut f = [0.0; MAX_CONTACTS];
+            f[k] = 1.0;
+            (f, [Bound::Lower; MAX_CONTACTS])
+        };
+        let value = solve_pinned(&m, n, k, &mut f, &mut status);
+        warm.forces[k] = f;
+        warm.status[k] = status;
         // Strict comparison: ties go to the lowest k, so the result is deterministic.
         if value < best_value {
             best_value = value;
-            best.forces = forces;
+            best.forces = f;
         }
     }
+    warm.count = n;
     best.residual = best_value.max(0.0).sqrt();
     best
 }
 
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Bound {
     Lower,
     Upper,
     Free,
 }
 
-/// Minimises `fᵀMf` over `f_k = 1, 0 ≤ f ≤ 1`; returns the forces and the objective value.
+/// Minimises `fᵀMf` over `f_k = 1, 0 ≤ f ≤ 1` from the feasible point `f` (`f_k = 1`, every
+/// `Lower` / `Upper` entry at its bound) and working set `status` (entry `k` is not read);
+/// leaves the minimiser and its working set there and returns the objective value.
 fn solve_pinned(
     m: &[f64; MAX_CONTACTS * MAX_CONTACTS],
     n: usize,
     k: usize,
-) -> ([f64; MAX_CONTACTS], f64) {
+    f: &mut [f64; MAX_CONTACTS],
+    status: &mut [Bound; MAX_CONTACTS],
+) -> f64 {
     let at = |i: usize, j: usize| m[i * MAX_CONTACTS + j];
-    let mut f = [0.0; MAX_CONTACTS];
-    f[k] = 1.0;
-    let mut status = [Bound::Lower; MAX_CONTACTS];
     let trace: f64 = (0..n).map(|i| at(i, i)).sum();
     let ridge = 1e-14 * (1.0 + trace);
     let tol = 1e-12 * (1.0 + trace);
@@ -156,7 +204,7 @@ fn solve_pinned(
         let mut worst = None;
         let mut worst_violation = tol;
         for j in (0..n).filter(|&j| j != k) {
-            let g = half_gradient(&f, j);
+            let g = half_gradient(f, j);
             let violation = match status[j] {
                 Bound::Lower => -g,
                 Bound::Upper => g,
@@ -172,8 +220,7 @@ fn solve_pinned(
             None => break,
         }
     }
-    let value: f64 = (0..n).map(|i| f[i] * half_gradient(&f, i)).sum();
-    (f, value)
+    (0..n).map(|i| f[i] * half_gradient(f, i)).sum()
 }
 
 /// Solves `H x = rhs` for the symmetric positive definite `nf × nf` block of `h` (row stride
