@@ -11,10 +11,11 @@
 //!
 //! `cargo bench -p dexgrasp-synth --bench energy -- --warm-up-time 1 --measurement-time 3`
 //!
-//! On a 2-core AMD EPYC of CPU family 26 (Zen 5): `energy_and_gradient_wrap` 9.5 µs (13.1 µs
-//! with every force QP started cold), `_cold` 6.3 µs, `_pinch` 6.0 µs, `_tips_on_the_grid`
-//! 9.9 µs; the 7-contact QP 1.93 µs cold, 0.77 µs warm (`force_qp_active_set_7_warm`), clarabel
-//! 216 µs. A 2-core EPYC of family 25 ran the wrap evaluation at 26–29 µs before the warm start.
+//! On a 2-core AMD EPYC of CPU family 26 (Zen 5): `energy_and_gradient_wrap` 8.8 µs (13.1 µs
+//! with every force QP started cold, 9.5 µs before the palm's self-collision rows were skipped
+//! in chunks), `_cold` 6.0 µs, `_pinch` 5.5 µs, `_tips_on_the_grid` 9.5 µs; the 7-contact QP
+//! 1.93 µs cold, 0.77 µs warm (`force_qp_active_set_7_warm`), clarabel 216 µs. A 2-core EPYC of
+//! family 25 ran the wrap evaluation at 26–29 µs before both.
 //!
 //! On a host whose timings drift by more than a change moves them, count instructions instead:
 //! `valgrind --tool=callgrind --toggle-collect='*GraspProblem*terms*' target/debug/dexgrasp
@@ -23,7 +24,8 @@
 //! its output must stay byte-identical for a change that claims the same values). It counted
 //! 632.6 M, then 587.9 M once the barrier took one logarithm per sample and the evaluation
 //! stopped allocating, then 522.1 M with the force QP warm-started (its output changes: the
-//! QP's forces round differently).
+//! QP's forces round differently), then 478.6 M with the self-collision rows skipped in chunks
+//! (the same output).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use dexgrasp_hand::{HandModel, Style};

@@ -29,6 +29,6 @@ mod synthesize;
 
 pub use config::{SynthConfig, DEFAULT_INITS};
 pub use error::SynthError;
-pub use problem::{EnergyTerms, GraspProblem, ObjectField, TargetDistance};
+pub use problem::{EnergyTerms, GraspProblem, ObjectField, SelfCollisionGroups, TargetDistance};
 pub use record::candidate_record;
 pub use synthesize::{synthesize, to_pose, to_state, Candidate, SynthSetup};

@@ -23,7 +23,9 @@
 //! geometric point Jacobian (`∂p/∂ω = −[p − t]×`, `∂p/∂qⱼ = aⱼ × (p − oⱼ)`) applied to all
 //! points at once.
 
-use dexgrasp_hand::{ContactCandidate, Finger, HandModel, HandPose, Kinematics};
+use std::borrow::Cow;
+
+use dexgrasp_hand::{CollisionSphere, ContactCandidate, Finger, HandModel, HandPose, Kinematics};
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -162,7 +164,7 @@ pub struct GraspProblem<'a, F: ObjectField> {
     // Broad phase (exact, see `LinkBound`): per-link bounds of the spheres, and the
     // self-collision pairs grouped by link pair.
     link_bounds: Vec<Option<LinkBound>>,
-    spen_groups: Vec<SpenGroup>,
+    spen_groups: Cow<'a, SelfCollisionGroups>,
     d_centers: Vec<Vector3<f64>>,
     d_spen: Vec<Vector3<f64>>,
     d_bar_links: Vec<Vector3<f64>>,
@@ -180,6 +182,41 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         barrier: &'a BarrierField,
         torque_origin: Point3<f64>,
         config: &EnergyConfig,
+    ) -> Result<Self, SynthError> {
+        let groups = Cow::Owned(SelfCollisionGroups::new(hand));
+        Self::build(hand, contacts, field, barrier, torque_origin, config, groups)
+    }
+
+    /// [`GraspProblem::new`] with the hand's self-collision groups built once beforehand and
+    /// shared (they depend only on the hand; a run's problems, one per initial pose, share
+    /// them). Fails when `groups` were built for a hand of another sphere set.
+    pub fn with_groups(
+        hand: &'a HandModel,
+        contacts: &[ContactCandidate],
+        field: &'a F,
+        barrier: &'a BarrierField,
+        torque_origin: Point3<f64>,
+        config: &EnergyConfig,
+        groups: &'a SelfCollisionGroups,
+    ) -> Result<Self, SynthError> {
+        let (spheres, pairs) = (hand.collision_spheres().len(), hand.self_collision_pairs().len());
+        if (groups.spheres, groups.pairs) != (spheres, pairs) {
+            return Err(SynthError::UnsupportedHand(format!(
+                "self-collision groups of {} spheres and {} pairs for a hand of {spheres} and {pairs}",
+                groups.spheres, groups.pairs
+            )));
+        }
+        Self::build(hand, contacts, field, barrier, torque_origin, config, Cow::Borrowed(groups))
+    }
+
+    fn build(
+        hand: &'a HandModel,
+        contacts: &[ContactCandidate],
+        field: &'a F,
+        barrier: &'a BarrierField,
+        torque_origin: Point3<f64>,
+        config: &EnergyConfig,
+        spen_groups: Cow<'a, SelfCollisionGroups>,
     ) -> Result<Self, SynthError> {
         if contacts.is_empty() || contacts.len() > MAX_CONTACTS {
             return Err(SynthError::UnsupportedHand(format!(
@@ -210,7 +247,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             link_force: vec![Vector3::zeros(); n_links],
             link_moment: vec![Vector3::zeros(); n_links],
             link_bounds: link_bounds(hand, config.pen_allowance),
-            spen_groups: spen_groups(hand),
+            spen_groups,
             centers: vec![Point3::origin(); spheres.len()],
             link_centers: vec![Point3::origin(); n_links],
             link_seen: vec![Seen::NEVER; n_links],
@@ -397,7 +434,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         let w_spen = c.w_reg * c.w_spen;
         self.d_spen.iter_mut().for_each(|d| *d = Vector3::zeros());
         let mut e_spen = 0.0;
-        for group in &self.spen_groups {
+        for group in &self.spen_groups.groups {
             let (Some(a), Some(b)) =
                 (&self.link_bounds[group.links.0], &self.link_bounds[group.links.1])
             else {
@@ -409,21 +446,35 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             if (ca - cb).norm_squared() >= apart * apart {
                 continue;
             }
-            // Narrower, still exact: a sphere of the first link clear of the second link's
-            // whole bound overlaps none of its spheres, so its row of pairs is skipped (the
-            // pairs skipped are exactly ones `self_penetration_energy` would pass over).
-            for row in &group.rows {
-                let center = &self.centers[row.first];
-                let clear = self.spen_radii[row.first] + b.reach + SPEN_CULL_MARGIN;
-                if (center - cb).norm_squared() >= clear * clear {
-                    continue;
+            // Narrower, still exact: a run of rows whose spheres all lie within `chunk.reach`
+            // of its anchor sphere's centre is skipped when the anchor clears the second link's
+            // whole bound by that reach (the palm's 104 spheres make this worth it: a wrap
+            // tested ~1 200 rows per evaluation to keep ~60), and then a sphere of the first
+            // link clear of that bound overlaps none of its spheres, so its row of pairs is
+            // skipped. The pairs skipped are exactly ones
+            // `self_penetration_energy` would pass over, and the rows kept are summed in the
+            // same order.
+            let chunked = group.chunks.len() > 1;
+            for chunk in &group.chunks {
+                if chunked {
+                    let clear = chunk.reach + b.reach + SPEN_CULL_MARGIN;
+                    if (self.centers[chunk.anchor] - cb).norm_squared() >= clear * clear {
+                        continue;
+                    }
                 }
-                e_spen += self_penetration_energy(
-                    &self.centers,
-                    &self.spen_radii,
-                    &group.pairs[row.pairs.clone()],
-                    &mut self.d_spen,
-                );
+                for row in &group.rows[chunk.rows.clone()] {
+                    let center = &self.centers[row.first];
+                    let clear = self.spen_radii[row.first] + b.reach + SPEN_CULL_MARGIN;
+                    if (center - cb).norm_squared() >= clear * clear {
+                        continue;
+                    }
+                    e_spen += self_penetration_energy(
+                        &self.centers,
+                        &self.spen_radii,
+                        &group.pairs[row.pairs.clone()],
+                        &mut self.d_spen,
+                    );
+                }
             }
         }
 
@@ -593,13 +644,67 @@ fn link_bounds(hand: &HandModel, allowance: f64) -> Vec<Option<LinkBound>> {
 /// overlap test would have failed in floating point too.
 const SPEN_CULL_MARGIN: f64 = 1e-9;
 
+/// Largest reach of a [`SpenChunk`] (m): consecutive rows join a chunk while their spheres stay
+/// within it of one of them (the spheres of one collision primitive's cover come in order, so
+/// runs of them lie close together). Chosen by the instructions four mug-handle wraps' energy
+/// evaluations execute (`benches/energy.rs`, callgrind): 522 M without chunks; 537, 531, 503,
+/// 481, 479 and 483 M at 1, 1.5, 2, 3, 4 and 5 cm (fixed runs of 2, 3, 4, 8 and 16 rows: 505,
+/// 493, 504, 510 and 514 M).
+const SPEN_CHUNK_REACH: f64 = 0.04;
+
+/// Splits `rows` into runs of consecutive rows whose spheres lie within [`SPEN_CHUNK_REACH`] of
+/// one of them, each with its tightest anchor.
+fn chunk_rows(spheres: &[CollisionSphere], rows: &[SpenRow]) -> Vec<SpenChunk> {
+    // The member whose farthest sphere (radius included) is nearest, and that distance.
+    let anchor_of = |members: &[SpenRow]| {
+        let mut best = (members[0].first, f64::INFINITY);
+        for a in members {
+            let reach = members
+                .iter()
+                .map(|r| {
+                    let (k, anchor) = (&spheres[r.first], &spheres[a.first]);
+                    (k.center_in_link - anchor.center_in_link).norm() + k.radius
+                })
+                .fold(0.0, f64::max);
+            if reach < best.1 {
+                best = (a.first, reach);
+            }
+        }
+        best
+    };
+    let mut chunks: Vec<SpenChunk> = Vec::new();
+    let mut start = 0;
+    while start < rows.len() {
+        let mut end = start + 1;
+        while end < rows.len() && anchor_of(&rows[start..=end]).1 <= SPEN_CHUNK_REACH {
+            end += 1;
+        }
+        let (anchor, reach) = anchor_of(&rows[start..end]);
+        chunks.push(SpenChunk { anchor, reach, rows: start..end });
+        start = end;
+    }
+    chunks
+}
+
 /// The hand's self-collision sphere pairs of one link pair, ordered so that each sphere of the
-/// first link (`links.0`) has its pairs in one run, `rows`.
+/// first link (`links.0`) has its pairs in one run, `rows`, and the rows split into `chunks`.
 #[derive(Debug, Clone)]
 struct SpenGroup {
     links: (usize, usize),
     pairs: Vec<(usize, usize)>,
     rows: Vec<SpenRow>,
+    chunks: Vec<SpenChunk>,
+}
+
+/// Consecutive rows `rows[range]` of a [`SpenGroup`] and a bound of their spheres: every one
+/// lies within `reach` of the centre of sphere `anchor` (one of them), radius included, at full
+/// radius (the self-penetration allowance only shrinks them). Distances on one link do not
+/// change with the pose.
+#[derive(Debug, Clone)]
+struct SpenChunk {
+    anchor: usize,
+    reach: f64,
+    rows: std::ops::Range<usize>,
 }
 
 /// The pairs `pairs[range]` of a [`SpenGroup`] that share their sphere `first` on the group's
@@ -608,6 +713,27 @@ struct SpenGroup {
 struct SpenRow {
     first: usize,
     pairs: std::ops::Range<usize>,
+}
+
+/// The hand's self-collision sphere pairs grouped by link pair, with the bounds `E_spen`'s exact
+/// broad phase skips them by. They depend only on the hand: build them once per run
+/// ([`GraspProblem::with_groups`]).
+#[derive(Debug, Clone)]
+pub struct SelfCollisionGroups {
+    groups: Vec<SpenGroup>,
+    spheres: usize,
+    pairs: usize,
+}
+
+impl SelfCollisionGroups {
+    /// Groups `hand`'s self-collision pairs.
+    pub fn new(hand: &HandModel) -> Self {
+        Self {
+            groups: spen_groups(hand),
+            spheres: hand.collision_spheres().len(),
+            pairs: hand.self_collision_pairs().len(),
+        }
+    }
 }
 
 fn spen_groups(hand: &HandModel) -> Vec<SpenGroup> {
@@ -637,7 +763,8 @@ fn spen_groups(hand: &HandModel) -> Vec<SpenGroup> {
                     _ => rows.push(SpenRow { first: pair.0, pairs: k..k + 1 }),
                 }
             }
-            SpenGroup { links, pairs, rows }
+            let chunks = chunk_rows(spheres, &rows);
+            SpenGroup { links, pairs, rows, chunks }
         })
         .collect()
 }
@@ -646,5 +773,92 @@ impl<F: ObjectField> Objective for GraspProblem<'_, F> {
     fn evaluate(&mut self, state: &PoseState, iteration: u32, grad: &mut [f64]) -> f64 {
         let refresh = iteration % self.config.fc_resolve_every.max(1) == 0;
         self.terms(state, refresh, Some(grad)).total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::EnergyConfig;
+    use nalgebra::UnitQuaternion;
+
+    /// The half-space `z ≤ 0`: signed distance `z`.
+    struct Floor;
+
+    impl ObjectField for Floor {
+        fn distance_with_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+            (p.z, Vector3::z())
+        }
+    }
+
+    fn shadow() -> HandModel {
+        HandModel::builtin("shadow_right").expect("built-in hand")
+    }
+
+    /// Every chunk's rows follow on from the last chunk's, in order, and its reach bounds each
+    /// of their spheres from the anchor (one of them), radius included: what makes skipping a
+    /// chunk exact.
+    #[test]
+    fn chunks_cover_their_groups_rows_in_order_and_bound_their_spheres() {
+        let hand = shadow();
+        let spheres = hand.collision_spheres();
+        let groups = SelfCollisionGroups::new(&hand);
+        let mut multi = 0;
+        for group in &groups.groups {
+            let mut next = 0;
+            for chunk in &group.chunks {
+                assert_eq!(chunk.rows.start, next, "chunks are contiguous");
+                assert!(chunk.rows.end > chunk.rows.start, "no empty chunk");
+                next = chunk.rows.end;
+                let members = &group.rows[chunk.rows.clone()];
+                assert!(members.iter().any(|r| r.first == chunk.anchor), "anchor is a member");
+                for row in members {
+                    let (k, a) = (&spheres[row.first], &spheres[chunk.anchor]);
+                    let reach = (k.center_in_link - a.center_in_link).norm() + k.radius;
+                    assert!(reach <= chunk.reach, "sphere {} beyond its chunk", row.first);
+                    assert_eq!(k.link, group.links.0, "rows are spheres of the first link");
+                }
+            }
+            assert_eq!(next, group.rows.len(), "chunks cover every row");
+            multi += usize::from(group.chunks.len() > 1);
+        }
+        assert!(multi > 10, "the palm's groups are split: {multi}");
+    }
+
+    /// A problem on shared groups evaluates exactly as one that built its own; groups built for
+    /// another sphere set are refused.
+    #[test]
+    fn shared_groups_evaluate_as_a_problems_own_and_other_hands_groups_are_refused() {
+        let hand = shadow();
+        let contacts = hand.contact_candidates(dexgrasp_hand::Style::Wrap);
+        let barrier = BarrierField::new(&[], 0.02);
+        let config = EnergyConfig::default();
+        let origin = Point3::new(0.0, 0.0, 0.0);
+        let groups = SelfCollisionGroups::new(&hand);
+        let mut own = GraspProblem::new(&hand, contacts, &Floor, &barrier, origin, &config)
+            .expect("own groups");
+        let mut shared =
+            GraspProblem::with_groups(&hand, contacts, &Floor, &barrier, origin, &config, &groups)
+                .expect("shared groups");
+        for s in [0.0, 0.4, 0.8, 1.0] {
+            // From open to fist, so that fingers reach the palm's spheres.
+            let joints: Vec<f64> =
+                hand.joint_limits().iter().map(|(lo, hi)| lo + s * (hi - lo)).collect();
+            let state = PoseState {
+                translation: Vector3::new(0.0, 0.0, 0.03),
+                rotation: UnitQuaternion::identity(),
+                joints,
+            };
+            let (mut g_own, mut g_shared) = (vec![0.0; state.dim()], vec![0.0; state.dim()]);
+            let a = own.terms(&state, true, Some(&mut g_own));
+            let b = shared.terms(&state, true, Some(&mut g_shared));
+            assert_eq!(a, b, "fist {s}");
+            assert_eq!(g_own, g_shared, "fist {s}");
+        }
+        let mut other = groups.clone();
+        other.spheres += 1;
+        let refused =
+            GraspProblem::with_groups(&hand, contacts, &Floor, &barrier, origin, &config, &other);
+        assert!(matches!(refused, Err(SynthError::UnsupportedHand(_))));
     }
 }

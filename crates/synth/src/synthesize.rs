@@ -16,7 +16,7 @@ use crate::init::{
     width_along, Anchor, PalmFrame,
 };
 use crate::optim::{minimise, PoseState};
-use crate::problem::{EnergyTerms, GraspProblem, TargetDistance};
+use crate::problem::{EnergyTerms, GraspProblem, SelfCollisionGroups, TargetDistance};
 use crate::rng::pose_rng;
 use crate::SynthError;
 
@@ -52,6 +52,8 @@ pub struct SynthSetup<'a> {
     palm_start: StartSettings,
     /// The same for initial poses placed by the pads.
     pads_start: StartSettings,
+    /// The hand's self-collision groups, shared by every initial pose's problem.
+    spen_groups: SelfCollisionGroups,
 }
 
 /// What depends on an initial pose's [`Anchor`].
@@ -153,6 +155,7 @@ impl<'a> SynthSetup<'a> {
             config: SynthConfig { init: config.init.for_style(style), ..config.clone() },
             palm_start: start(Anchor::Palm),
             pads_start: start(Anchor::Pads),
+            spen_groups: SelfCollisionGroups::new(hand),
         })
     }
 
@@ -216,13 +219,14 @@ impl<'a> SynthSetup<'a> {
         &self,
         anchor: Anchor,
     ) -> Result<GraspProblem<'_, dexgrasp_mesh::SdfGrid>, SynthError> {
-        let problem = GraspProblem::new(
+        let problem = GraspProblem::with_groups(
             self.hand,
             self.hand.contact_candidates(self.style),
             self.object.sdf_grid(),
             &self.barrier,
             self.object.parts[self.part].obb.center,
             &self.settings(anchor).energy,
+            &self.spen_groups,
         )?;
         Ok(match &self.part_field {
             Some(field) => problem.with_tip_target(field),
