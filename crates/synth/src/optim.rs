@@ -12,7 +12,13 @@
 //! from the part-aware initial poses, which the paper's initialisation already places near the
 //! part, in a few hundred steps: the default 700 (quick quality on the hammer's handle, wrap:
 //! 200 steps 4/24, 500 steps 12/32, 700 steps 32/64, 1000 steps 34/64 at 30 % lower rate), so
-//! most of the budget goes to refinement rather than search.
+//! most of the budget goes to refinement rather than search. Measured again on the seven rows of
+//! `docs/validation.md`'s table, 96 candidates each (`cargo run -p dexgrasp-synth --example tune
+//! -- OBJECT PART STYLE 96 '{"optim":{"iterations":N}}'`): 500 / 700 / 1000 / 1400 steps pass
+//! the quick check 338 / 387 / 401 / 415 times, but the validator keeps 309 / 326 / 306 / 259
+//! (the bottle-body wraps 92 / 89 / 73 / 41, the ones lost failing the gravity pushes), so 700
+//! stays the default; the early stop at a relative 10⁻³ over 50 steps saves ~15 % of the
+//! synthesis time for 363 quick and 317 valid, and stays off.
 //!
 //! **Rotation on the manifold.** The gradient's rotation block is with respect to a world-frame
 //! increment `ω` applied as `R ← exp([ω]×) R` about the palm origin (the hand crate's Jacobian
