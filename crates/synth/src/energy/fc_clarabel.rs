@@ -184,4 +184,23 @@ mod tests {
             assert_eq!(resumed.forces().len(), n);
         }
     }
+
+    /// A solve of non-finite columns leaves nothing behind: the next solve of finite columns
+    /// is the cold solve's.
+    #[test]
+    fn a_non_finite_solve_leaves_no_warm_start() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+        let cols = random_columns(&mut rng, 7);
+        let mut bad = cols.clone();
+        bad[2][4] = f64::NAN;
+        let mut warm = WarmStart::default();
+        solve_forces_warm(&cols, &mut warm);
+        assert!(!solve_forces_warm(&bad, &mut warm).residual.is_finite());
+        assert_eq!(solve_forces_warm(&cols, &mut warm), solve_forces(&cols));
+        assert_eq!(warm, {
+            let mut fresh = WarmStart::default();
+            solve_forces_warm(&cols, &mut fresh);
+            fresh
+        });
+    }
 }

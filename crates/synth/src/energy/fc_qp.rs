@@ -118,7 +118,8 @@ pub fn solve_forces_warm(columns: &[[f64; 6]], warm: &mut WarmStart) -> ForceSol
             best.forces = f;
         }
     }
-    warm.count = n;
+    // A solve that went non-finite (NaN columns) leaves no start: the next begins cold.
+    warm.count = if best_value.is_finite() { n } else { 0 };
     best.residual = best_value.max(0.0).sqrt();
     best
 }
