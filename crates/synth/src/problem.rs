@@ -184,32 +184,13 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         config: &EnergyConfig,
     ) -> Result<Self, SynthError> {
         let groups = Cow::Owned(SelfCollisionGroups::new(hand));
-        Self::build(hand, contacts, field, barrier, torque_origin, config, groups)
+        Self::with_groups(hand, contacts, field, barrier, torque_origin, config, groups)
     }
 
-    /// [`GraspProblem::new`] with the hand's self-collision groups built once beforehand and
-    /// shared (they depend only on the hand; a run's problems, one per initial pose, share
-    /// them). Fails when `groups` were built for a hand of another sphere set.
+    /// [`GraspProblem::new`] with the hand's self-collision groups built beforehand: they depend
+    /// only on the hand, so a run's problems, one per initial pose, borrow one set. Fails when
+    /// `spen_groups` were built for a hand of another sphere set.
     pub fn with_groups(
-        hand: &'a HandModel,
-        contacts: &[ContactCandidate],
-        field: &'a F,
-        barrier: &'a BarrierField,
-        torque_origin: Point3<f64>,
-        config: &EnergyConfig,
-        groups: &'a SelfCollisionGroups,
-    ) -> Result<Self, SynthError> {
-        let (spheres, pairs) = (hand.collision_spheres().len(), hand.self_collision_pairs().len());
-        if (groups.spheres, groups.pairs) != (spheres, pairs) {
-            return Err(SynthError::UnsupportedHand(format!(
-                "self-collision groups of {} spheres and {} pairs for a hand of {spheres} and {pairs}",
-                groups.spheres, groups.pairs
-            )));
-        }
-        Self::build(hand, contacts, field, barrier, torque_origin, config, Cow::Borrowed(groups))
-    }
-
-    fn build(
         hand: &'a HandModel,
         contacts: &[ContactCandidate],
         field: &'a F,
@@ -218,6 +199,13 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
         config: &EnergyConfig,
         spen_groups: Cow<'a, SelfCollisionGroups>,
     ) -> Result<Self, SynthError> {
+        let (spheres, pairs) = (hand.collision_spheres().len(), hand.self_collision_pairs().len());
+        if (spen_groups.spheres, spen_groups.pairs) != (spheres, pairs) {
+            return Err(SynthError::UnsupportedHand(format!(
+                "self-collision groups of {} spheres and {} pairs for a hand of {spheres} and {pairs}",
+                spen_groups.spheres, spen_groups.pairs
+            )));
+        }
         if contacts.is_empty() || contacts.len() > MAX_CONTACTS {
             return Err(SynthError::UnsupportedHand(format!(
                 "{} contact candidates; the force QP supports 1 to {MAX_CONTACTS}",
@@ -837,9 +825,16 @@ mod tests {
         let groups = SelfCollisionGroups::new(&hand);
         let mut own = GraspProblem::new(&hand, contacts, &Floor, &barrier, origin, &config)
             .expect("own groups");
-        let mut shared =
-            GraspProblem::with_groups(&hand, contacts, &Floor, &barrier, origin, &config, &groups)
-                .expect("shared groups");
+        let mut shared = GraspProblem::with_groups(
+            &hand,
+            contacts,
+            &Floor,
+            &barrier,
+            origin,
+            &config,
+            Cow::Borrowed(&groups),
+        )
+        .expect("shared groups");
         for s in [0.0, 0.4, 0.8, 1.0] {
             // From open to fist, so that fingers reach the palm's spheres.
             let joints: Vec<f64> =
@@ -857,8 +852,15 @@ mod tests {
         }
         let mut other = groups.clone();
         other.spheres += 1;
-        let refused =
-            GraspProblem::with_groups(&hand, contacts, &Floor, &barrier, origin, &config, &other);
+        let refused = GraspProblem::with_groups(
+            &hand,
+            contacts,
+            &Floor,
+            &barrier,
+            origin,
+            &config,
+            Cow::Borrowed(&other),
+        );
         assert!(matches!(refused, Err(SynthError::UnsupportedHand(_))));
     }
 }

@@ -1,5 +1,6 @@
 //! The public entry point: a shard of initial-pose indices in, optimised candidates out.
 
+use std::borrow::Cow;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -226,7 +227,7 @@ impl<'a> SynthSetup<'a> {
             &self.barrier,
             self.object.parts[self.part].obb.center,
             &self.settings(anchor).energy,
-            &self.spen_groups,
+            Cow::Borrowed(&self.spen_groups),
         )?;
         Ok(match &self.part_field {
             Some(field) => problem.with_tip_target(field),
