@@ -15,6 +15,15 @@
 //! ```
 //!
 //! This crate knows nothing of job queues, gRPC or SQL; it does no I/O.
+//!
+//! **Speed**, on a 2-core AMD EPYC of CPU family 26 (Zen 5), both cores: one energy + gradient
+//! evaluation of a wrap on the mug's handle takes 8.8 µs along a real optimisation (pinch 5.5 µs;
+//! `cargo bench -p dexgrasp-synth --bench energy`), and `dexgrasp synth
+//! examples/objects/hammer/object.toml --part handle --style wrap --out FILE` optimises the
+//! default 5 000 initial poses at the default 700 iterations in 14.9 s, 336 candidates per
+//! second (mug body pinches: 439 per second), against the 49.8 grasps per second BODex reports
+//! on an RTX 3090. Validation, not synthesis, bounds a data run: `dexgrasp bench` validates
+//! 20 candidates per second on the same host.
 
 pub mod config;
 pub mod energy;
