@@ -241,13 +241,12 @@ impl<'a> SynthSetup<'a> {
         let mut problem = self.problem_for(anchor)?;
         let state = to_state(&start);
         let outcome = minimise(state, &mut problem, self.hand.joint_limits(), &self.config.optim);
-        let energy = problem.terms(&outcome.best, true, None);
-        Ok(Candidate {
-            index,
-            pose: to_pose(&outcome.best),
-            energy,
-            iterations: outcome.iterations,
-        })
+        let pose = to_pose(&outcome.best);
+        // The recorded energy is a function of the recorded pose alone, evaluated by a fresh
+        // problem: the optimisation's carries its force QP's warm start, which rounds the forces
+        // differently.
+        let energy = self.problem_for(anchor)?.terms(&to_state(&pose), true, None);
+        Ok(Candidate { index, pose, energy, iterations: outcome.iterations })
     }
 }
 

@@ -113,6 +113,26 @@ fn optimisation_lowers_the_energy_of_the_initial_poses() {
     assert!(lowered >= 5, "only {lowered} of 6 candidates improved on their initial pose");
 }
 
+/// A candidate's recorded energy is its recorded pose's, as a fresh problem evaluates it: what
+/// the optimisation remembered (the force QP's warm start, the culls' last distances) does not
+/// leak into the record.
+#[test]
+fn a_candidates_energy_is_its_poses_energy() {
+    let object = mug();
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let part = object.part_index("body").unwrap();
+    // The default budget: the warm start's rounding has hundreds of solves to drift over.
+    let config = SynthConfig::default();
+    let setup = SynthSetup::new(object, &hand, part, Style::Wrap, &config).unwrap();
+    for index in 0..24 {
+        let candidate = setup.run_one(0, index).unwrap();
+        let (_, anchor) = setup.start(0, index);
+        let mut problem = setup.problem_for(anchor).unwrap();
+        let again = problem.terms(&to_state(&candidate.pose), true, None);
+        assert_eq!(again, candidate.energy, "candidate {index}");
+    }
+}
+
 #[test]
 fn bad_inputs_give_typed_errors() {
     let object = mug();
