@@ -437,18 +437,14 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             // Narrower, still exact: a run of rows whose spheres all lie within `chunk.reach`
             // of its anchor sphere's centre is skipped when the anchor clears the second link's
             // whole bound by that reach (the palm's 104 spheres make this worth it: a wrap
-            // tested ~1 200 rows per evaluation to keep ~60), and then a sphere of the first
-            // link clear of that bound overlaps none of its spheres, so its row of pairs is
-            // skipped. The pairs skipped are exactly ones
-            // `self_penetration_energy` would pass over, and the rows kept are summed in the
-            // same order.
-            let chunked = group.chunks.len() > 1;
+            // tested ~1 200 rows per evaluation to keep ~60); then a sphere of the first link
+            // clear of that bound overlaps none of its spheres, so its row of pairs is skipped.
+            // The pairs skipped are exactly ones `self_penetration_energy` would pass over, and
+            // the rows kept are summed in the same order.
             for chunk in &group.chunks {
-                if chunked {
-                    let clear = chunk.reach + b.reach + SPEN_CULL_MARGIN;
-                    if (self.centers[chunk.anchor] - cb).norm_squared() >= clear * clear {
-                        continue;
-                    }
+                let clear = chunk.reach + b.reach + SPEN_CULL_MARGIN;
+                if (self.centers[chunk.anchor] - cb).norm_squared() >= clear * clear {
+                    continue;
                 }
                 for row in &group.rows[chunk.rows.clone()] {
                     let center = &self.centers[row.first];

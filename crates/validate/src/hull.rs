@@ -150,14 +150,11 @@ fn orthogonal_complement(edges: &[Vector6; DIM - 1]) -> Option<Vector6> {
     if !(scale.is_finite() && scale > 0.0) {
         return None;
     }
+    // Two passes of the rejection: orthonormal to rounding.
+    let reject_twice = |v: Vector6, basis: &[Vector6]| reject(reject(v, basis), basis);
     let mut basis = [Vector6::zeros(); DIM - 1];
     for (k, edge) in edges.iter().enumerate() {
-        let mut v = *edge;
-        for _ in 0..2 {
-            for b in &basis[..k] {
-                v -= b * b.dot(&v);
-            }
-        }
+        let v = reject_twice(*edge, &basis[..k]);
         let norm = v.norm();
         // Dependent edges: the facet would be degenerate.
         if norm <= 1e-13 * scale {
@@ -165,16 +162,7 @@ fn orthogonal_complement(edges: &[Vector6; DIM - 1]) -> Option<Vector6> {
         }
         basis[k] = v / norm;
     }
-    let residual_of = |axis: usize| {
-        let mut v = Vector6::zeros();
-        v[axis] = 1.0;
-        for _ in 0..2 {
-            for b in &basis {
-                v -= b * b.dot(&v);
-            }
-        }
-        v
-    };
+    let residual_of = |axis: usize| reject_twice(Vector6::ith(axis, 1.0), &basis);
     // Axis i leaves |nᵢ| of a unit, and the largest |nᵢ| is at least 1/√6 ≈ 0.408 (their
     // squares sum to 1): the first axis that leaves 0.4, else the one that leaves most.
     let (mut best, mut best_norm) = (Vector6::zeros(), -1.0);
@@ -191,6 +179,15 @@ fn orthogonal_complement(edges: &[Vector6; DIM - 1]) -> Option<Vector6> {
     Some(best / best_norm)
 }
 
+/// `v` less its components along the orthonormal `basis`, one after the other (one pass of
+/// modified Gram–Schmidt).
+fn reject(mut v: Vector6, basis: &[Vector6]) -> Vector6 {
+    for b in basis {
+        v -= b * b.dot(&v);
+    }
+    v
+}
+
 /// Greedy full-rank simplex: the point farthest from the first, then repeatedly the point
 /// farthest from the affine span of those chosen. `None` if the points span fewer than 6
 /// dimensions (beyond `eps`).
@@ -205,21 +202,12 @@ fn initial_simplex(pts: &[Vector6], eps: f64) -> Option<[usize; DIM + 1]> {
         let (best, distance) = pts
             .iter()
             .enumerate()
-            .map(|(i, p)| {
-                let mut d = p - origin;
-                for b in &basis {
-                    d -= b * b.dot(&d);
-                }
-                (i, d.norm())
-            })
+            .map(|(i, p)| (i, reject(p - origin, &basis).norm()))
             .max_by(|a, b| a.1.total_cmp(&b.1))?;
         if distance <= eps {
             return None;
         }
-        let mut d = pts[best] - origin;
-        for b in &basis {
-            d -= b * b.dot(&d);
-        }
+        let d = reject(pts[best] - origin, &basis);
         basis.push(d / d.norm());
         chosen.push(best);
     }
@@ -310,11 +298,9 @@ mod tests {
                 assert!((n[5].abs() - 1.0).abs() < 1e-12, "trial {trial}: {n:?}");
             }
         }
-        let mut dependent = [Vector6::zeros(); DIM - 1];
-        for (k, e) in dependent.iter_mut().enumerate() {
-            *e = Vector6::from_fn(|i, _| ((i + 1) * (k % 4 + 1)) as f64);
-        }
-        dependent[4] = dependent[0] * 2.0;
+        // Five multiples of one vector.
+        let dependent: [Vector6; DIM - 1] =
+            std::array::from_fn(|k| Vector6::from_fn(|i, _| ((i + 1) * (k + 1)) as f64));
         assert!(orthogonal_complement(&dependent).is_none());
         assert!(orthogonal_complement(&[Vector6::zeros(); DIM - 1]).is_none());
     }
