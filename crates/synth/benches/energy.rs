@@ -15,7 +15,9 @@
 //! with every force QP started cold, 9.5 µs before the palm's self-collision rows were skipped
 //! in chunks), `_cold` 6.0 µs, `_pinch` 5.5 µs, `_tips_on_the_grid` 9.5 µs; the 7-contact QP
 //! 1.93 µs cold, 0.77 µs warm (`force_qp_active_set_7_warm`), clarabel 216 µs. A 2-core EPYC of
-//! family 25 ran the wrap evaluation at 26–29 µs before both.
+//! family 25 ran the wrap evaluation at 26–29 µs before both, 18.7 µs after them, and 15.4 µs
+//! once the fingertips' barrier queries went through neighbour lists (`_cold` 11.6 → 12.0 µs,
+//! `_pinch` 10.5 → 9.8 µs, within that host's drift).
 //!
 //! On a host whose timings drift by more than a change moves them, count instructions instead:
 //! `valgrind --tool=callgrind --toggle-collect='*GraspProblem*terms*' target/debug/dexgrasp
@@ -25,7 +27,8 @@
 //! 632.6 M, then 587.9 M once the barrier took one logarithm per sample and the evaluation
 //! stopped allocating, then 522.1 M with the force QP warm-started (its output changes: the
 //! QP's forces round differently), then 478.6 M with the self-collision rows skipped in chunks
-//! (the same output).
+//! (the same output), then 435.9 M with the fingertips' barrier samples kept in neighbour lists
+//! between evaluations (`BarrierField::eval_near`; the same output).
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use dexgrasp_hand::{HandModel, Style};

@@ -23,7 +23,8 @@
 //! default 5 000 initial poses at the default 700 iterations in 14.9 s, 336 candidates per
 //! second (mug body pinches: 439 per second), against the 49.8 grasps per second BODex reports
 //! on an RTX 3090. Validation, not synthesis, bounds a data run: `dexgrasp bench` validates
-//! 20 candidates per second on the same host.
+//! 20 candidates per second on the same host. On a 2-core EPYC of family 25 the wrap evaluation
+//! takes 15.4 µs and the hammer-handle run 30 s (169 candidates per second).
 
 pub mod config;
 pub mod energy;

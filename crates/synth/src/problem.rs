@@ -30,7 +30,7 @@ use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::config::EnergyConfig;
-use crate::energy::barrier::BarrierField;
+use crate::energy::barrier::{BarrierField, NeighbourList};
 use crate::energy::direction::direction_energy;
 use crate::energy::distance::{distance_energy, DistanceSample};
 use crate::energy::fc::{fc_energy, fc_forces_warm};
@@ -149,6 +149,8 @@ pub struct GraspProblem<'a, F: ObjectField> {
     // Each initial pose is optimised by a problem of its own, so the forces depend only on
     // that pose's own sequence of evaluations.
     fc_warm: WarmStart,
+    // The barrier samples near each contact point, kept between evaluations.
+    bar_near: Vec<NeighbourList>,
     // Per-link pulled-back force and moment (world frame).
     link_force: Vec<Vector3<f64>>,
     link_moment: Vec<Vector3<f64>>,
@@ -232,6 +234,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             pose: HandPose::new(Isometry3::identity(), vec![0.0; hand.num_joints()]),
             forces: ForceSolution::ones(contacts.len()),
             fc_warm: WarmStart::default(),
+            bar_near: vec![NeighbourList::default(); contacts.len()],
             link_force: vec![Vector3::zeros(); n_links],
             link_moment: vec![Vector3::zeros(); n_links],
             link_bounds: link_bounds(hand, config.pen_allowance),
@@ -341,7 +344,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
                 };
                 e_dis += distance_energy(&[sample], &[], 0.0, 0.0, &mut d, &mut []);
                 let mut g_bar = Vector3::zeros();
-                e_bar += self.barrier.eval(&points[i], &mut g_bar);
+                e_bar += self.barrier.eval_near(&points[i], &mut self.bar_near[i], &mut g_bar);
                 g_points[i] += c.w_bar * g_bar;
             } else {
                 e_dis += distance_energy(
