@@ -149,7 +149,12 @@ pub struct EnergyConfig {
     /// neither yield nor penetration beyond noise.
     pub tips_to_part: bool,
     /// Re-solve the force QP every this many iterations and hold the forces fixed in between
-    /// (BODex re-solves every 5); 1 re-solves every iteration.
+    /// (BODex re-solves every 5); 1 re-solves every iteration, the default. On the seven rows of
+    /// `docs/validation.md`'s table, 96 candidates each (`cargo run -p dexgrasp-synth --example
+    /// tune -- OBJECT PART STYLE 96 '{"energy":{"fc_resolve_every":K}}'`), every 1 / 2 / 5
+    /// iterations passed the quick check 387 / 355 / 353 times and kept 326 / 329 / 302 valid;
+    /// the solves are a tenth of an evaluation's instructions (`benches/energy.rs`), so the
+    /// sparser schedules save only 3–6 % of the synthesis time.
     pub fc_resolve_every: u32,
 }
 
