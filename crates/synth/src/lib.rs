@@ -24,7 +24,8 @@
 //! second (mug body pinches: 439 per second), against the 49.8 grasps per second BODex reports
 //! on an RTX 3090. Validation, not synthesis, bounds a data run: `dexgrasp bench` validates
 //! 20 candidates per second on the same host. On a 2-core EPYC of family 25 the wrap evaluation
-//! takes 15.4 µs and the hammer-handle run 30 s (169 candidates per second).
+//! takes 15.4 µs and the hammer-handle run 30–35 s (142–169 candidates per second, as the host
+//! drifted between runs).
 
 pub mod config;
 pub mod energy;
