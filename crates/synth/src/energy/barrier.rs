@@ -124,12 +124,8 @@ impl BarrierField {
         };
         let threshold_sq = self.threshold * self.threshold;
         let mut value = 0.0;
-        for z in lo[2]..=hi[2] {
-            for y in lo[1]..=hi[1] {
-                for s in self.row_points(y, z, lo[0], hi[0]) {
-                    value += self.sample_term(p, s, threshold_sq, grad);
-                }
-            }
+        for s in self.rows(lo, hi).flatten() {
+            value += self.sample_term(p, s, threshold_sq, grad);
         }
         value
     }
@@ -175,15 +171,8 @@ impl BarrierField {
         let Some((lo, hi)) = self.cell_range(anchor, reach) else {
             return;
         };
-        for z in lo[2]..=hi[2] {
-            for y in lo[1]..=hi[1] {
-                near.points.extend(
-                    self.row_points(y, z, lo[0], hi[0])
-                        .iter()
-                        .filter(|s| (anchor - *s).norm_squared() < reach * reach),
-                );
-            }
-        }
+        let inside = |s: &&Point3<f64>| (anchor - *s).norm_squared() < reach * reach;
+        near.points.extend(self.rows(lo, hi).flatten().filter(inside));
     }
 
     /// The cells a query at `p` of radius `reach` (at most one cell wide for the grid queries'
@@ -208,12 +197,17 @@ impl BarrierField {
         Some((lo, hi))
     }
 
-    /// The samples of cells `x0..=x1` of row `(y, z)`, in grid order.
-    fn row_points(&self, y: usize, z: usize, x0: usize, x1: usize) -> &[Point3<f64>] {
-        let row = self.cell_index([0, y, z]);
-        let start = self.cell_start[row + x0] as usize;
-        let end = self.cell_start[row + x1 + 1] as usize;
-        &self.points[start..end]
+    /// The samples of the cells from `lo` to `hi` (inclusive), one slice per row of cells along
+    /// x, in grid order.
+    fn rows(&self, lo: [usize; 3], hi: [usize; 3]) -> impl Iterator<Item = &[Point3<f64>]> + '_ {
+        (lo[2]..=hi[2]).flat_map(move |z| {
+            (lo[1]..=hi[1]).map(move |y| {
+                let row = self.cell_index([0, y, z]);
+                let start = self.cell_start[row + lo[0]] as usize;
+                let end = self.cell_start[row + hi[0] + 1] as usize;
+                &self.points[start..end]
+            })
+        })
     }
 
     /// One sample's `b(‖p − s‖, d_thr)`, its gradient added to `grad`.
