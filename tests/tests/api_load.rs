@@ -1,6 +1,9 @@
 //! Load check of the read path: `GET /v1/grasps` with a filter at 64 concurrent clients (p50 /
 //! p99 latency), a finger-filtered page at one client, and `GET /v1/export` throughput, against
-//! a real server on loopback.
+//! a real server on loopback. The 64 clients run twice: all asking for one filter's first page
+//! again and again, then each paging through one of eight filters by its cursors, from a place
+//! of its own. The pagers check every page they are served against their filter and their
+//! cursor (all of them in the suite's run, one in 256 at benchmark size).
 //!
 //! By default the table holds 20 000 grasps and each client sends 10 requests, which keeps the
 //! suite fast. The benchmark figures are taken with the full size:
@@ -99,6 +102,191 @@ async fn cpu_split(pool: &sqlx::PgPool) -> (Option<f64>, std::collections::HashM
 fn percentile(sorted: &[Duration], p: f64) -> Duration {
     let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
     sorted[rank.clamp(1, sorted.len()) - 1]
+}
+
+/// What one load client asks for.
+#[derive(Debug, Clone)]
+struct ClientPlan {
+    /// The filtered listing (no cursor).
+    url: String,
+    /// Follow `next_cursor` page after page (starting over at the end) instead of asking for the
+    /// first page every time.
+    walk: bool,
+    /// Pages walked before timing starts (untimed, after the warm-up request).
+    skip: usize,
+    /// The filter's category and style, which every grasp served must have.
+    category: &'static str,
+    style: &'static str,
+}
+
+/// Key of the last grasp a page's `next_cursor` points past (hex of `<scope>:<id>`), read from
+/// the end of the page's body, where the server writes it; `None` on the last page.
+fn next_cursor(body: &[u8]) -> Option<(String, i64)> {
+    const KEY: &[u8] = b"\"next_cursor\":\"";
+    let at = body.windows(KEY.len()).rposition(|w| w == KEY)? + KEY.len();
+    let len = body[at..].iter().position(|&b| b == b'"').expect("cursor ends");
+    let cursor = std::str::from_utf8(&body[at..at + len]).expect("cursor is text").to_owned();
+    let bytes: Vec<u8> = (0..cursor.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&cursor[i..i + 2], 16).expect("cursor is hex"))
+        .collect();
+    let text = String::from_utf8(bytes).expect("cursor decodes to text");
+    let id = text.rsplit_once(':').and_then(|(_, id)| id.parse().ok()).expect("cursor key");
+    Some((cursor, id))
+}
+
+/// Id of the first grasp of a page (`{"items":[{"id":N,…`), `None` for an empty page.
+fn first_id(body: &[u8]) -> Option<i64> {
+    let rest = body.strip_prefix(b"{\"items\":[{\"id\":")?;
+    let len = rest.iter().position(|b| !b.is_ascii_digit()).unwrap_or(rest.len());
+    std::str::from_utf8(&rest[..len]).ok()?.parse().ok()
+}
+
+/// Checks a whole page against the client's filter: every grasp of its category and style, ids
+/// increasing and after `after`; returns the number of grasps.
+fn check_page(body: &[u8], plan: &ClientPlan, after: Option<i64>) -> usize {
+    let page: Value = serde_json::from_slice(body).expect("page is JSON");
+    let items = page["items"].as_array().expect("items");
+    let mut last = after;
+    for grasp in items {
+        assert_eq!(grasp["object"], plan.category, "{}", plan.url);
+        assert_eq!(grasp["style"], plan.style, "{}", plan.url);
+        let id = grasp["id"].as_i64().expect("id");
+        assert!(last.is_none_or(|l| id > l), "ids increase along the walk: {id} after {last:?}");
+        last = Some(id);
+    }
+    items.len()
+}
+
+/// One request of a load client: the next page of its plan (after `cursor` when it walks), its
+/// status, cursor and first id checked (and, with `check`, every grasp); `cursor` moves to the
+/// page's `next_cursor`. Returns the latency and whether that was the last page.
+async fn get_page(
+    http: &reqwest::Client,
+    plan: &ClientPlan,
+    cursor: &mut Option<(String, i64)>,
+    check: bool,
+) -> (Duration, bool) {
+    let url = match cursor {
+        Some((c, _)) if plan.walk => format!("{}&cursor={c}", plan.url),
+        _ => plan.url.clone(),
+    };
+    let t = Instant::now();
+    let response = http.get(&url).send().await.expect("request");
+    let status = response.status();
+    let body = response.bytes().await.expect("body");
+    let latency = t.elapsed();
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&body));
+    let after = cursor.as_ref().filter(|_| plan.walk).map(|(_, id)| *id);
+    let first = first_id(&body);
+    if let (Some(after), Some(first)) = (after, first) {
+        assert!(first > after, "page after {after} starts at {first}");
+    }
+    if check {
+        assert!(check_page(&body, plan, after) > 0, "{url}: empty page");
+    }
+    let next = next_cursor(&body);
+    if let (Some(first), Some((_, last))) = (first, &next) {
+        assert!(*last >= first, "cursor {last} before the page's {first}");
+    }
+    *cursor = next;
+    (latency, cursor.is_none())
+}
+
+/// One phase of the load: 64 clients with these plans, `requests` timed requests each; prints
+/// p50 / p90 / p99 latency, the request rate and the CPU per request.
+async fn load_phase(pool: &sqlx::PgPool, label: &str, plans: Vec<ClientPlan>, requests: usize) {
+    assert_eq!(plans.len(), CLIENTS);
+    // Every page is parsed and checked in the suite's small run; at benchmark size one in 256,
+    // so that checking does not take the server's CPU.
+    let check_every = if requests <= 10 { 1 } else { 256 };
+    let untimed: usize = plans.iter().map(|p| p.skip + 1).sum();
+    let walking = plans.iter().any(|p| p.walk);
+    let cpu_before = cpu_split(pool).await;
+    let (mut latencies, wall, client_cpu, wraps) = tokio::task::spawn_blocking(move || {
+        let clients = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .thread_name(CLIENT_THREAD)
+            .enable_all()
+            .build()
+            .expect("client runtime");
+        clients.block_on(async move {
+            let http = reqwest::Client::builder().pool_max_idle_per_host(CLIENTS).build().unwrap();
+            let barrier = Arc::new(tokio::sync::Barrier::new(CLIENTS));
+            let mut tasks = Vec::new();
+            for plan in plans {
+                let barrier = barrier.clone();
+                let http = http.clone();
+                tasks.push(tokio::spawn(async move {
+                    // One warm-up request opens the client's connection (and the server's
+                    // pooled database sessions) before timing starts; walkers then go to
+                    // their place. It runs as a task of its own so that a client failing it
+                    // still reaches the barrier (and the test fails instead of hanging).
+                    let warm = {
+                        let (http, plan) = (http.clone(), plan.clone());
+                        tokio::spawn(async move {
+                            let mut cursor = None;
+                            for i in 0..=plan.skip {
+                                get_page(&http, &plan, &mut cursor, i == 0).await;
+                            }
+                            cursor
+                        })
+                    }
+                    .await;
+                    barrier.wait().await;
+                    let mut cursor = warm.expect("warm-up requests");
+                    let mut wraps = 0usize;
+                    let began = Instant::now();
+                    let mut latencies = Vec::with_capacity(requests);
+                    for i in 0..requests {
+                        let (latency, wrapped) =
+                            get_page(&http, &plan, &mut cursor, i % check_every == 0).await;
+                        latencies.push(latency);
+                        wraps += usize::from(wrapped && plan.walk);
+                    }
+                    (latencies, began, Instant::now(), wraps)
+                }));
+            }
+            let mut latencies = Vec::new();
+            let (mut began, mut ended, mut wraps) = (None::<Instant>, None::<Instant>, 0);
+            for task in tasks {
+                let (l, b, e, w) = task.await.unwrap();
+                latencies.extend(l);
+                began = Some(began.map_or(b, |x| x.min(b)));
+                ended = Some(ended.map_or(e, |x| x.max(e)));
+                wraps += w;
+            }
+            // The runtime's threads started with it: their whole CPU time is the load's.
+            (latencies, ended.unwrap() - began.unwrap(), client_cpu_seconds(), wraps)
+        })
+    })
+    .await
+    .expect("clients");
+    let cpu_after = cpu_split(pool).await;
+    latencies.sort();
+    let [p50, p90, p99] = [50.0, 90.0, 99.0].map(|p| percentile(&latencies, p));
+    eprintln!(
+        "GET /v1/grasps (filtered, {label}), {CLIENTS} clients × {requests}: p50 {p50:.2?}, p90 {p90:.2?}, p99 {p99:.2?}, max {:.2?}, {:.0} req/s{}",
+        latencies[latencies.len() - 1],
+        latencies.len() as f64 / wall.as_secs_f64(),
+        if walking { format!(" ({wraps} walks reached the last page)") } else { String::new() }
+    );
+    assert_eq!(latencies.len(), CLIENTS * requests);
+    // CPU per request, a steadier figure than latency on a shared host: this process (server and
+    // load generator) and the PostgreSQL backends of the server's pool (the readings include the
+    // warm-up requests and the walkers' untimed pages).
+    if let ((Some(a0), b0), (Some(a1), b1)) = (cpu_before, cpu_after) {
+        let n = (CLIENTS * requests + untimed) as f64;
+        // Backends opened during the run count from their start.
+        let backends: f64 = b1.iter().map(|(pid, t)| t - b0.get(pid).copied().unwrap_or(0.0)).sum();
+        eprintln!(
+            "CPU per request: {:.0} us in the server, {:.0} us in the load generator, {:.0} us in \
+             PostgreSQL (system time in softirqs, e.g. loopback delivery, is not counted)",
+            ((a1 - a0) - client_cpu) / n * 1e6,
+            client_cpu / n * 1e6,
+            backends / n * 1e6
+        );
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -271,87 +459,43 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
         eprintln!("no checkpoint before the run: {e}");
     }
 
-    // 64 clients, each `requests` filtered first pages of 100 (category + style + min Q1). The
-    // clients run on a runtime of their own (as a load generator on another host would), so
-    // their tasks do not queue behind the server's on its two worker threads; they still share
-    // the machine's two cores with the server and PostgreSQL.
-    let url = format!("{base}/v1/grasps?category=mug&style=wrap&min_q1=0.05&limit=100");
-    let cpu_before = cpu_split(db.pool()).await;
-    let latencies = tokio::task::spawn_blocking(move || {
-        let clients = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(2)
-            .thread_name(CLIENT_THREAD)
-            .enable_all()
-            .build()
-            .expect("client runtime");
-        clients.block_on(async move {
-            let http = reqwest::Client::builder().pool_max_idle_per_host(CLIENTS).build().unwrap();
-            let barrier = Arc::new(tokio::sync::Barrier::new(CLIENTS));
-            let mut tasks = Vec::new();
-            for _ in 0..CLIENTS {
-                let barrier = barrier.clone();
-                let http = http.clone();
-                let url = url.clone();
-                tasks.push(tokio::spawn(async move {
-                    // One warm-up request opens the client's connection (and the server's
-                    // pooled database sessions) before timing starts.
-                    let warm = http.get(&url).send().await.expect("warm-up request");
-                    assert_eq!(warm.status(), 200);
-                    warm.bytes().await.expect("warm-up body");
-                    barrier.wait().await;
-                    let began = Instant::now();
-                    let mut latencies = Vec::with_capacity(requests);
-                    for _ in 0..requests {
-                        let t = Instant::now();
-                        let response = http.get(&url).send().await.expect("request");
-                        let status = response.status();
-                        let body = response.bytes().await.expect("body");
-                        latencies.push(t.elapsed());
-                        assert_eq!(status, 200, "{}", String::from_utf8_lossy(&body));
-                    }
-                    (latencies, began, Instant::now())
-                }));
-            }
-            let mut latencies = Vec::new();
-            let (mut began, mut ended) = (None::<Instant>, None::<Instant>);
-            for task in tasks {
-                let (l, b, e) = task.await.unwrap();
-                latencies.extend(l);
-                began = Some(began.map_or(b, |x| x.min(b)));
-                ended = Some(ended.map_or(e, |x| x.max(e)));
-            }
-            // The runtime's threads started with it: their whole CPU time is the load's.
-            (latencies, ended.unwrap() - began.unwrap(), client_cpu_seconds())
+    // Two phases of 64 clients, each client sending `requests` filtered pages of 100 (category
+    // + style + min Q1). The clients run on a runtime of their own (as a load generator on
+    // another host would), so their tasks do not queue behind the server's on its two worker
+    // threads; they still share the machine's two cores with the server and PostgreSQL.
+    // First: every client asks for the same first page again and again (the figure earlier
+    // measurements report; its rows stay in PostgreSQL's buffers).
+    let first_page = format!("{base}/v1/grasps?category=mug&style=wrap&min_q1=0.05&limit=100");
+    let plans = (0..CLIENTS)
+        .map(|_| ClientPlan {
+            url: first_page.clone(),
+            walk: false,
+            skip: 0,
+            category: "mug",
+            style: "wrap",
         })
-    })
-    .await
-    .expect("clients");
-    let (mut latencies, wall, client_cpu) = latencies;
-    let cpu_after = cpu_split(db.pool()).await;
-    latencies.sort();
-    let [p50, p90, p99] = [50.0, 90.0, 99.0].map(|p| percentile(&latencies, p));
-    eprintln!(
-        "GET /v1/grasps (filtered) on {grasps} grasps, {CLIENTS} clients × {requests}: p50 {p50:.2?}, p90 {p90:.2?}, p99 {p99:.2?}, max {:.2?}, {:.0} req/s",
-        latencies[latencies.len() - 1],
-        latencies.len() as f64 / wall.as_secs_f64()
-    );
-    assert_eq!(latencies.len(), CLIENTS * requests);
-    // CPU per request, a steadier figure than latency on a shared host: this process (server and
-    // load generator) and the PostgreSQL backends of the server's pool (the readings include the
-    // warm-up requests).
-    if let ((Some(a0), b0), (Some(a1), b1)) = (cpu_before, cpu_after) {
-        let n = (CLIENTS * (requests + 1)) as f64;
-        // Backends opened during the run count from their start.
-        let backends: f64 = b1.iter().map(|(pid, t)| t - b0.get(pid).copied().unwrap_or(0.0)).sum();
-        eprintln!(
-            "CPU per request: {:.0} us in the server, {:.0} us in the load generator, {:.0} us in \
-             PostgreSQL (system time in softirqs, e.g. loopback delivery, is not counted)",
-            ((a1 - a0) - client_cpu) / n * 1e6,
-            client_cpu / n * 1e6,
-            backends / n * 1e6
-        );
-    }
-
+        .collect();
+    load_phase(db.pool(), "first page again and again", plans, requests).await;
+    // Then readers paging through the dataset: the clients split over the eight category ×
+    // style filters, and each follows `next_cursor` from its own place in its filter's pages
+    // (clients of one filter start 4 pages apart), starting over at the end. A run of 300
+    // requests reads ~340 distinct pages of each filter, ~500 MB of whole-record rows, more than
+    // PostgreSQL's stock 128 MB of shared buffers.
+    let plans = (0..CLIENTS)
+        .map(|k| {
+            let (category, style) = (categories[k % 4], ["wrap", "pinch"][(k / 4) % 2]);
+            ClientPlan {
+                url: format!(
+                    "{base}/v1/grasps?category={category}&style={style}&min_q1=0.05&limit=100"
+                ),
+                walk: true,
+                skip: (k / 8) * 4,
+                category,
+                style,
+            }
+        })
+        .collect();
+    load_phase(db.pool(), "paging through 8 filters", plans, requests).await;
     // A finger filter that nearly every grasp matches, one client: each page walks an id-ordered
     // index (with a GIN index on the fingers, generic plans read and sorted every match).
     let url = format!("{base}/v1/grasps?category=mug&finger=thumb&finger=index&limit=100");
