@@ -16,7 +16,8 @@
 //! The server reads on a pool of its own as the coordinator does (`dexgrasp_store::connect_reads`);
 //! `DEXGRASP_API_LOAD_POOL` sets its size (default the coordinator's, this host's cores + 1).
 //! Each stored record is a whole validated record (~3.2 kB of JSON, ~1 kB packed) unless
-//! `DEXGRASP_API_LOAD_RECORD=small` (a 0.45 kB candidate); records are stored packed unless
+//! `DEXGRASP_API_LOAD_RECORD=candidate` (a candidate as `dexgrasp synth` writes it, ~1.2 kB) or
+//! `=small` (a 13-joint candidate, ~0.35 kB); records are stored packed unless
 //! `DEXGRASP_API_LOAD_STORE=text` (JSON text, as rows from before migration 0009).
 //!
 //! Rows are inserted straight into `grasps` in bulk, records packed as the store keeps them; the
@@ -346,9 +347,11 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
     // selection below is an eighth of the rows times the q1 share); q1 in [0, 0.1), pen in
     // [0, 5) mm, varying row by row.
     // Each row's record is a whole validated record unless `DEXGRASP_API_LOAD_RECORD=small`
-    // asks for a 13-joint candidate without validation (~0.45 kB): the store's fixture, with the
-    // Shadow hand's 22 joints at full precision in `joints`, `pregrasp` and `squeeze`, ~3.2 kB
-    // as JSON (records the CLI writes for the hammer's handle: 2.7–3.3 kB).
+    // asks for a 13-joint candidate without validation (~0.35 kB) or `=candidate` for the
+    // whole record's candidate part (22 joints, energy terms, transform; ~1.2 kB, as the
+    // candidates `dexgrasp synth` writes): the store's fixture, with the Shadow hand's 22 joints
+    // at full precision in `joints`, `pregrasp` and `squeeze`, ~3.2 kB as JSON (records the CLI
+    // writes for the hammer's handle: 2.7–3.3 kB).
     let record: dexgrasp_format::GraspRecord =
         match std::env::var("DEXGRASP_API_LOAD_RECORD").as_deref() {
             Ok("small") => serde_json::from_value(
@@ -360,6 +363,10 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
                        "rh_THJ5": 0.0}}),
             )
             .expect("small record"),
+            Ok("candidate") => dexgrasp_format::GraspRecord {
+                validation: None,
+                ..dexgrasp_store::test_suite::fixtures::grasp("body", "wrap", 1, 7)
+            },
             _ => dexgrasp_store::test_suite::fixtures::grasp("body", "wrap", 1, 7),
         };
     let batch_id = uuid::Uuid::parse_str(&batch).unwrap();
