@@ -17,8 +17,9 @@
 //! `DEXGRASP_API_LOAD_POOL` sets its size (default the coordinator's, this host's cores + 1).
 //! Each stored record is a whole validated record (~3.2 kB of JSON, ~1 kB packed) unless
 //! `DEXGRASP_API_LOAD_RECORD=candidate` (a candidate as `dexgrasp synth` writes it, ~1.2 kB) or
-//! `=small` (a 13-joint candidate, ~0.35 kB; ~0.45 kB as served, with the keys); records are stored packed unless
-//! `DEXGRASP_API_LOAD_STORE=text` (JSON text, as rows from before migration 0009).
+//! `=small` (a 13-joint candidate, ~0.35 kB; ~0.45 kB as served, with the keys); records are
+//! stored packed unless `DEXGRASP_API_LOAD_STORE=text` (JSON text, as rows from before
+//! migration 0009).
 //!
 //! Rows are inserted straight into `grasps` in bulk, records packed as the store keeps them; the
 //! batch and its objects are uploaded through the API first. Traffic goes only to 127.0.0.1, in a bounded
