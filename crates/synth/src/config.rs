@@ -124,6 +124,15 @@ pub struct EnergyConfig {
     /// synthesis slows from 70 to 32 candidates/s; on the hammer's handle 1 000 changes nothing
     /// (5 of 32 valid either way) (`cargo run --release -p dexgrasp-synth --example tune --
     /// mug handle pinch 32 '{"energy":{"w_bar_links":10000}}'`).
+    ///
+    /// Over all 24 example rows (the `tune` example, 96 candidates each, validated), 0 / 50 /
+    /// 200 / 1 000 pass the quick check 700 / 735 / 771 / 785 times and keep 425 / 427 / 425 /
+    /// 426 valid: the quick check gains on the pot's lid pinches (2 → 24 at 200) and the mug
+    /// handle's (6 → 26 at 1 000), while the hammer head's valid pinches fall (19 → 7 at 200).
+    /// The sphere centres query the barrier through neighbour lists kept between evaluations,
+    /// as the fingertips do; with them four mug-handle wraps at 200 cost 805 M instructions of
+    /// evaluation (434 M with the term off, 1 493 M with grid queries; callgrind, as in
+    /// `benches/energy.rs`, on the `tune` example's mug).
     pub w_bar_links: f64,
     /// `τ_FC`: the QP force residual is used only below this (same units as `E_fc`). The default
     /// (10, above any residual of at most 7 unit contacts with lever arms under a metre) with

@@ -149,8 +149,10 @@ pub struct GraspProblem<'a, F: ObjectField> {
     // Each initial pose is optimised by a problem of its own, so the forces depend only on
     // that pose's own sequence of evaluations.
     fc_warm: WarmStart,
-    // The barrier samples near each contact point, kept between evaluations.
+    // The barrier samples near each contact point, and near each collision sphere's centre for
+    // `E_bar_links`, kept between evaluations.
     bar_near: Vec<NeighbourList>,
+    bar_links_near: Vec<NeighbourList>,
     // Per-link pulled-back force and moment (world frame).
     link_force: Vec<Vector3<f64>>,
     link_moment: Vec<Vector3<f64>>,
@@ -235,6 +237,7 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             forces: ForceSolution::ones(contacts.len()),
             fc_warm: WarmStart::default(),
             bar_near: vec![NeighbourList::default(); contacts.len()],
+            bar_links_near: vec![NeighbourList::default(); spheres.len()],
             link_force: vec![Vector3::zeros(); n_links],
             link_moment: vec![Vector3::zeros(); n_links],
             link_bounds: link_bounds(hand, config.pen_allowance),
@@ -416,7 +419,11 @@ impl<'a, F: ObjectField> GraspProblem<'a, F> {
             // to the field's interpolation error, as for E_pen's cull).
             if link_barrier && link_distance - bound.spread < self.barrier.threshold() {
                 for &k in &bound.spheres {
-                    e_bar_links += self.barrier.eval(&self.centers[k], &mut self.d_bar_links[k]);
+                    e_bar_links += self.barrier.eval_near(
+                        &self.centers[k],
+                        &mut self.bar_links_near[k],
+                        &mut self.d_bar_links[k],
+                    );
                 }
             }
         }

@@ -139,6 +139,64 @@ fn total_gradient_matches_central_differences_on_a_ball() {
     assert!(links_barrier_active, "some pose brings a link within the barrier threshold");
 }
 
+/// The link barrier keeps a neighbour list per collision sphere between evaluations; along a walk
+/// of small steps and jumps its value and gradient are bit-for-bit those of a fresh problem,
+/// whose lists are built at the pose itself (and so equal the grid's queries).
+#[test]
+fn link_barrier_along_a_walk_equals_a_fresh_problem_to_the_bit() {
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let ball = Ball { center: Point3::new(0.01, -0.02, 0.03), radius: 0.045 };
+    let others: Vec<Point3<f64>> = (0..400)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / 400.0;
+            ball.center + Vector3::new(a.cos(), a.sin(), 0.0) * ball.radius
+        })
+        .collect();
+    // Only the link barrier weighs: the other terms (the force QP's warm start among them)
+    // depend on the problem's history.
+    let config = EnergyConfig {
+        w_fc: 0.0,
+        w_bar: 0.0,
+        w_dis: 0.0,
+        w_reg: 0.0,
+        w_bar_links: 1e4,
+        barrier_threshold: 0.03,
+        ..EnergyConfig::default()
+    };
+    let barrier = BarrierField::new(&others, config.barrier_threshold);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut walker = on_ball(&hand, Style::Wrap, &ball, &barrier, &config);
+    let mut state = random_state(&hand, Style::Wrap, &mut rng, &ball);
+    let dim = state.dim();
+    let mut active = 0;
+    for step in 0..240 {
+        if step % 60 == 59 {
+            state = random_state(&hand, Style::Wrap, &mut rng, &ball);
+        } else {
+            // Optimiser-sized steps: up to 1 mm, 0.01 rad and 0.02 rad a joint.
+            let delta: Vec<f64> = (0..dim)
+                .map(|k| match k {
+                    0..3 => rng.gen_range(-1e-3..1e-3),
+                    3..6 => rng.gen_range(-0.01..0.01),
+                    _ => rng.gen_range(-0.02..0.02),
+                })
+                .collect();
+            state = stepped(&state, &delta);
+        }
+        let (mut kept, mut fresh) = (vec![0.0; dim], vec![0.0; dim]);
+        let a = walker.terms(&state, true, Some(&mut kept)).bar_links;
+        let b = on_ball(&hand, Style::Wrap, &ball, &barrier, &config)
+            .terms(&state, true, Some(&mut fresh))
+            .bar_links;
+        assert_eq!(a.to_bits(), b.to_bits(), "step {step}: {a} vs {b}");
+        for k in 0..dim {
+            assert_eq!(kept[k].to_bits(), fresh[k].to_bits(), "step {step} coordinate {k}");
+        }
+        active += usize::from(a > 0.0);
+    }
+    assert!(active > 60, "the barrier is active along much of the walk ({active} of 240)");
+}
+
 /// A `style` grasp's energy on `ball`, torques about its centre.
 fn on_ball<'a>(
     hand: &'a HandModel,
