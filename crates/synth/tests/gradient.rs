@@ -86,17 +86,22 @@ fn random_state(hand: &HandModel, style: Style, rng: &mut impl Rng, ball: &Ball)
     PoseState { translation, rotation, joints }
 }
 
-#[test]
-fn total_gradient_matches_central_differences_on_a_ball() {
-    let hand = HandModel::builtin("shadow_right").unwrap();
+/// A ball and the barrier samples of an "other part": a ring of 400 points round its equator.
+fn ringed_ball() -> (Ball, Vec<Point3<f64>>) {
     let ball = Ball { center: Point3::new(0.01, -0.02, 0.03), radius: 0.045 };
-    // Barrier samples: a ring of "other part" points around the ball's equator.
-    let others: Vec<Point3<f64>> = (0..400)
+    let others = (0..400)
         .map(|i| {
             let a = i as f64 * std::f64::consts::TAU / 400.0;
             ball.center + Vector3::new(a.cos(), a.sin(), 0.0) * ball.radius
         })
         .collect();
+    (ball, others)
+}
+
+#[test]
+fn total_gradient_matches_central_differences_on_a_ball() {
+    let hand = HandModel::builtin("shadow_right").unwrap();
+    let (ball, others) = ringed_ball();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
     let mut checked = 0;
     let mut links_barrier_active = false;
@@ -145,13 +150,7 @@ fn total_gradient_matches_central_differences_on_a_ball() {
 #[test]
 fn link_barrier_along_a_walk_equals_a_fresh_problem_to_the_bit() {
     let hand = HandModel::builtin("shadow_right").unwrap();
-    let ball = Ball { center: Point3::new(0.01, -0.02, 0.03), radius: 0.045 };
-    let others: Vec<Point3<f64>> = (0..400)
-        .map(|i| {
-            let a = i as f64 * std::f64::consts::TAU / 400.0;
-            ball.center + Vector3::new(a.cos(), a.sin(), 0.0) * ball.radius
-        })
-        .collect();
+    let (ball, others) = ringed_ball();
     // Only the link barrier weighs: the other terms (the force QP's warm start among them)
     // depend on the problem's history.
     let config = EnergyConfig {
