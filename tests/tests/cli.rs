@@ -606,6 +606,85 @@ fn bench_times_the_pipeline_that_synth_with_validate_runs() {
     assert!(stderr.contains("--inits must be between 1"), "{stderr}");
 }
 
+/// `dexgrasp bench --config` and `--validate-config` run the row with those configurations, as
+/// `dexgrasp synth --config` does (the figures record both and the records' hash); a bad
+/// configuration fails before any work and writes nothing.
+#[test]
+fn bench_runs_the_configurations_it_is_given() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let write = |name: &str, text: &str| {
+        let file = dir.path().join(name);
+        std::fs::write(&file, text).expect("config file");
+        file
+    };
+    let one_step = write("one_step.json", r#"{"optim": {"iterations": 1}}"#);
+    let strict = write("strict.json", r#"{"max_penetration_mm": 0.01}"#);
+    let bench = |extra: &[&str]| -> Value {
+        let json = dir.path().join("figures.json");
+        let _ = std::fs::remove_file(&json);
+        let mut args = vec!["bench", "--row", "hammer/handle/wrap", "--inits", "4"];
+        args.extend_from_slice(extra);
+        args.extend(["--json", path(&json)]);
+        let out = run(&args, None);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("figures")).expect("JSON")
+    };
+    let defaults = bench(&[]);
+    let stepped = bench(&["--config", path(&one_step)]);
+    let strict_run = bench(&["--validate-config", path(&strict)]);
+    assert_eq!(defaults["synth_config"]["optim"]["iterations"], 700);
+    assert_eq!(stepped["synth_config"]["optim"]["iterations"], 1);
+    assert_eq!(strict_run["validate_config"]["max_penetration_mm"], 0.01);
+    // The default run keeps grasps and brings fingertips to the handle; one optimiser step
+    // leaves every candidate at its initial pose, and a 0.01 mm limit rejects the valid ones.
+    let (row, row_stepped, row_strict) =
+        (&defaults["rows"][0], &stepped["rows"][0], &strict_run["rows"][0]);
+    assert!(row["valid"].as_u64().expect("valid") > 0, "{row}");
+    assert!(row["quick_quality"]["tips"].as_u64().expect("tips") > 0, "{row}");
+    assert_eq!(row_stepped["quick_quality"]["tips"], 0, "{row_stepped}");
+    assert_eq!(row_strict["quick_quality"], row["quick_quality"], "same candidates");
+    assert_eq!(row_strict["valid"], 0, "{row_strict}");
+    assert!(row_strict["rejections"]["penetration"].as_u64().is_some_and(|n| n > 0));
+    // The hash is the one `dexgrasp synth --config` writes into its records.
+    let records = dir.path().join("one_step.jsonl");
+    let synth = run(
+        &[
+            "synth",
+            path(&example("hammer")),
+            "--part",
+            "handle",
+            "--style",
+            "wrap",
+            "--inits",
+            "1",
+            "--config",
+            path(&one_step),
+            "--out",
+            path(&records),
+        ],
+        None,
+    );
+    assert!(synth.status.success(), "{}", String::from_utf8_lossy(&synth.stderr));
+    let line = std::fs::read_to_string(&records).expect("records");
+    let record: Value = serde_json::from_str(line.lines().next().expect("a record")).unwrap();
+    assert_eq!(stepped["config_hash"], record["config_hash"]);
+    assert_ne!(stepped["config_hash"], defaults["config_hash"]);
+
+    let json = dir.path().join("refused.json");
+    let unknown = write("unknown.json", r#"{"optim": {"iterations": 1, "bogus": 2}}"#);
+    let negative = write("negative.json", r#"{"energy": {"w_fc": -1}}"#);
+    for (flag, file, message) in [
+        ("--config", &unknown, "unknown field `bogus`"),
+        ("--config", &negative, "energy.w_fc"),
+        ("--validate-config", &unknown, "unknown field `optim`"),
+        ("--config", &dir.path().join("missing.json"), "cannot read synthesis config"),
+    ] {
+        let stderr = failure(&["bench", "--inits", "1", flag, path(file), "--json", path(&json)]);
+        assert!(stderr.contains(message), "{flag} {}: {stderr}", file.display());
+        assert!(!json.exists(), "a refused run wrote figures");
+    }
+}
+
 /// `dexgrasp bench --all` runs every part that `dexgrasp inspect` lists for every bundled
 /// example, in both styles, each once; it cannot be combined with `--row`.
 #[test]

@@ -2,17 +2,18 @@
 //!
 //! Each row (object, part, style) reads its example object from the files bundled in
 //! `examples/objects` (written out from the copy built into the binary, so the command runs
-//! anywhere) and prepares it once, synthesizes `--inits` candidates at the default synthesis
-//! settings (initial poses `0..inits` of `--seed`) and validates them at the default validation
-//! settings, timing both stages: a row's grasps are those of `dexgrasp synth
-//! examples/objects/OBJECT/object.toml --part PART --style STYLE --inits N --seed S --validate`.
+//! anywhere) and prepares it once, synthesizes `--inits` candidates (initial poses `0..inits` of
+//! `--seed`) and validates them, at the default settings or those of `--config` and
+//! `--validate-config`, timing both stages: a row's grasps are those of `dexgrasp synth
+//! examples/objects/OBJECT/object.toml --part PART --style STYLE --inits N --seed S --validate`
+//! with the same configuration files, so one command measures a configuration on every part.
 //! The table gives candidates per second for each stage, the candidates that pass the quick
 //! quality check before validation (`quick`), the valid grasps and their mean penetration; the
 //! last line sums the rows. The default rows are those of the results table in
 //! `docs/validation.md`, so one command gives its speed figures on any machine; `--all` runs
 //! every part of every example in both styles. The valid grasps are a function of the rows,
-//! `--inits` and `--seed` alone; the times are this machine's, and the host line says which
-//! machine that is.
+//! `--inits`, `--seed` and the configurations alone; the times are this machine's, and the host
+//! line says which machine that is.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -61,9 +62,16 @@ pub struct Args {
     /// object's order, wrap before pinch) instead of the default rows.
     #[arg(long)]
     pub all: bool,
-    /// Also write the figures as JSON to this file.
+    /// Also write the figures as JSON to this file (with both configurations).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Synthesis configuration, as `dexgrasp synth --config` (JSON or TOML `SynthConfig`;
+    /// absent fields take their defaults).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Validation configuration, as `dexgrasp validate --config`.
+    #[arg(long)]
+    pub validate_config: Option<PathBuf>,
 }
 
 /// One row of the benchmark.
@@ -106,6 +114,10 @@ struct Figures<'a> {
     threads: usize,
     inits: u64,
     seed: u64,
+    /// `SynthConfig::config_hash` of `synth_config`, as the candidates' records carry it.
+    config_hash: String,
+    synth_config: &'a SynthConfig,
+    validate_config: &'a ValidateConfig,
     rows: &'a [RowFigures],
     total: RowFigures,
     synthesized_per_s: f64,
@@ -174,6 +186,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.rows.iter().map(String::as_str).collect()
     };
     let mut rows = texts.into_iter().map(parse_row).collect::<anyhow::Result<Vec<_>>>()?;
+    let synth_config: SynthConfig = match &args.config {
+        Some(path) => super::read_config_file(path, "synthesis config")?,
+        None => SynthConfig::default(),
+    };
+    synth_config.validate()?;
+    let validate_config = super::validate::config_or_default(args.validate_config.as_deref())?;
     // Refuse an output that cannot be written before the minutes of work, not after them.
     if let Some(dir) = args.json.as_deref().and_then(|p| p.parent()) {
         if !dir.as_os_str().is_empty() && !dir.is_dir() {
@@ -227,10 +245,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect::<anyhow::Result<Vec<usize>>>()?;
     let host = host_description();
     println!(
-        "host: {host}; {} threads; {} candidates per row, seed {}",
+        "host: {host}; {} threads; {} candidates per row, seed {}; synthesis config {}{}",
         pool.current_num_threads(),
         args.inits,
-        args.seed
+        args.seed,
+        synth_config.config_hash(),
+        if synth_config == SynthConfig::default() { " (defaults)" } else { "" }
     );
     println!(
         "{:<8} {:<8} {:<6} {:>6} {:>8} {:>9} {:>6} {:>6} {:>7} {:>11} {:>12}",
@@ -250,7 +270,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut all_records = Vec::new();
     for (row, &part) in rows.iter().zip(&parts) {
         let object = &prepared[row.object];
-        let synth_config = SynthConfig::default();
         let began = Instant::now();
         let candidates = pool.install(|| {
             synthesize(object, &hand, part, row.style, 0..args.inits, args.seed, &synth_config)
@@ -265,9 +284,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .map(|c| candidate_record(object, &hand, part, row.style, args.seed, &synth_config, c))
             .collect();
         let began = Instant::now();
-        let report = pool.install(|| {
-            validate_records(object, &hand, &mut records, &ValidateConfig::default())
-        })?;
+        let report =
+            pool.install(|| validate_records(object, &hand, &mut records, &validate_config))?;
         let validate_s = began.elapsed().as_secs_f64();
         let figure = RowFigures {
             object: row.object.to_owned(),
@@ -314,6 +332,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             threads: pool.current_num_threads(),
             inits: args.inits,
             seed: args.seed,
+            config_hash: synth_config.config_hash(),
+            synth_config: &synth_config,
+            validate_config: &validate_config,
             rows: &figures,
             synthesized_per_s: total.synth_rate(),
             validated_per_s: total.validate_rate(),
