@@ -186,10 +186,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.rows.iter().map(String::as_str).collect()
     };
     let mut rows = texts.into_iter().map(parse_row).collect::<anyhow::Result<Vec<_>>>()?;
-    let synth_config: SynthConfig = match &args.config {
-        Some(path) => super::read_config_file(path, "synthesis config")?,
-        None => SynthConfig::default(),
-    };
+    let synth_config = super::synth::config_or_default(args.config.as_deref())?;
     synth_config.validate()?;
     let validate_config = super::validate::config_or_default(args.validate_config.as_deref())?;
     // Refuse an output that cannot be written before the minutes of work, not after them.

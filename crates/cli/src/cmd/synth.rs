@@ -70,15 +70,22 @@ pub struct Args {
     pub validate_config: Option<PathBuf>,
 }
 
+/// The synthesis configuration in `path` (JSON or TOML; absent fields take their defaults), or
+/// the defaults without one. Not yet range-checked: callers adjust it, then call
+/// `SynthConfig::validate`.
+pub fn config_or_default(path: Option<&Path>) -> anyhow::Result<SynthConfig> {
+    match path {
+        Some(path) => super::read_config_file(path, "synthesis config"),
+        None => Ok(SynthConfig::default()),
+    }
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let style: Style = args.style.parse().map_err(|_| {
         anyhow::anyhow!("unknown style `{}` (hint: use `wrap` or `pinch`)", args.style)
     })?;
-    let mut config = match &args.config {
-        Some(path) => super::read_config_file(path, "synthesis config")?,
-        None => SynthConfig::default(),
-    };
+    let mut config = config_or_default(args.config.as_deref())?;
     if let Some(iters) = args.iters {
         config.optim.iterations = iters;
     }
