@@ -14,13 +14,15 @@ pub enum MeshError {
         path: PathBuf,
     },
     /// The file exists but could not be read.
-    #[error("{path}: cannot read: {source}")]
+    ///
+    /// The I/O error is part of the message and not also the error's `source()`, so that a
+    /// printed error chain (`{:#}`) names it once.
+    #[error("{path}: cannot read: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The file is empty.
     #[error("{path}: the file is empty (hint: re-export the mesh; a zero-byte file usually means an interrupted copy)")]

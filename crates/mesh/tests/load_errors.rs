@@ -283,6 +283,19 @@ fn json_manifest_single_part() {
 }
 
 #[test]
+fn a_read_error_names_its_cause_once() {
+    // A path through a regular file fails with an I/O error other than "not found".
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let err = load(&file.join("inner.obj")).unwrap_err();
+    assert!(matches!(err, MeshError::Io { .. }), "{err}");
+    // The cause is in the message, and not repeated by the error's source (which `{:#}`
+    // chains print after it).
+    assert!(err.to_string().contains("os error"), "{err}");
+    assert!(std::error::Error::source(&err).is_none(), "{err}");
+}
+
+#[test]
 fn binary_stl_loads_as_one_part() {
     let dir = tempfile::tempdir().unwrap();
     let tris: [[[f32; 3]; 3]; 4] = [

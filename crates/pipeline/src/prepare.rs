@@ -377,7 +377,7 @@ pub fn load_uploaded(
         path: path.clone(),
         message: format!("cannot write the object manifest: {e}"),
     })?;
-    std::fs::write(&path, text).map_err(|source| MeshError::Io { path: path.clone(), source })?;
+    std::fs::write(&path, text).map_err(|source| MeshError::Io { path: path.clone(), error: source })?;
     dexgrasp_mesh::load_object(&path, &options)
 }
 

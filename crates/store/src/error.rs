@@ -29,9 +29,10 @@ pub enum StoreError {
     /// Stored data the store cannot read back (a bug or a manual edit).
     #[error("corrupt stored data: {0}")]
     Corrupt(String),
-    /// Applying the migrations failed.
+    /// Applying the migrations failed. (The migrator's error is in the message and not also
+    /// the `source()`, so that a printed error chain names it once.)
     #[error("migration failed: {0} (hint: the database may hold a schema from a newer release)")]
-    Migrate(#[from] sqlx::migrate::MigrateError),
+    Migrate(sqlx::migrate::MigrateError),
     /// Any other database error.
     #[error("database error: {0}")]
     Database(sqlx::Error),
@@ -41,6 +42,12 @@ impl StoreError {
     /// Whether the same call may succeed if repeated later.
     pub fn is_transient(&self) -> bool {
         matches!(self, Self::Unavailable(_) | Self::Retry(_))
+    }
+}
+
+impl From<sqlx::migrate::MigrateError> for StoreError {
+    fn from(err: sqlx::migrate::MigrateError) -> Self {
+        Self::Migrate(err)
     }
 }
 
@@ -87,5 +94,21 @@ impl From<sqlx::Error> for StoreError {
             | sqlx::Error::Tls(_) => Self::Unavailable(err.to_string()),
             _ => Self::Database(err),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_migration_names_its_cause_once() {
+        let cause = sqlx::migrate::MigrateError::VersionMissing(3);
+        let text = cause.to_string();
+        let err = StoreError::from(cause);
+        assert!(matches!(err, StoreError::Migrate(_)));
+        assert!(err.to_string().contains(&text), "{err}");
+        // A printed chain (`{:#}`) appends every source: none, so the cause appears once.
+        assert!(std::error::Error::source(&err).is_none());
     }
 }

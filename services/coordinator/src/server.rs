@@ -56,12 +56,12 @@ impl Coordinator {
         let bind = |addr: SocketAddr| async move {
             tokio::net::TcpListener::bind(addr)
                 .await
-                .map_err(|source| CoordinatorError::Bind { addr, source })
+                .map_err(|error| CoordinatorError::Bind { addr, error })
         };
         let grpc_listener = bind(config.grpc_listen).await?;
         let rest_listener = bind(config.listen).await?;
         let local = |l: &tokio::net::TcpListener, addr| {
-            l.local_addr().map_err(|source| CoordinatorError::Bind { addr, source })
+            l.local_addr().map_err(|error| CoordinatorError::Bind { addr, error })
         };
         let grpc_addr = local(&grpc_listener, config.grpc_listen)?;
         let rest_addr = local(&rest_listener, config.listen)?;

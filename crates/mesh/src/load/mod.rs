@@ -235,7 +235,7 @@ pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, MeshError> {
         if source.kind() == std::io::ErrorKind::NotFound {
             MeshError::NotFound { path: path.to_path_buf() }
         } else {
-            MeshError::Io { path: path.to_path_buf(), source }
+            MeshError::Io { path: path.to_path_buf(), error: source }
         }
     })?;
     if bytes.is_empty() {
