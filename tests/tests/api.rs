@@ -577,6 +577,28 @@ async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
     assert_eq!(details.len(), 1);
     assert_eq!(details[0]["object"], "junk");
 
+    // A "mesh" that is an object manifest naming a file of the server's (a mesh that would
+    // load): 422 naming the object, the file not read.
+    let elsewhere = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../examples/objects/mug/mug.obj")
+        .canonicalize()
+        .expect("the example mug");
+    for (file, text) in [
+        ("pointer.toml", format!("mesh = {:?}\n", elsewhere.display().to_string())),
+        ("pointer.json", json!({"mesh": elsewhere}).to_string()),
+    ] {
+        let manifest = json!({"objects": [{"name": "pointer", "mesh": file}]});
+        let (status, body) =
+            app.upload(&manifest, &[(file, text.into_bytes())], Some(OPERATOR)).await;
+        assert_eq!(status, 422, "{file}: {body}");
+        let detail = &body["error"]["details"][0];
+        assert_eq!(detail["object"], "pointer", "{body}");
+        assert!(
+            detail["error"].as_str().is_some_and(|e| e.contains("only a mesh file")),
+            "{file}: {body}"
+        );
+    }
+
     // Malformed manifests: 400 malformed_manifest.
     for manifest in [
         json!("not an object"),

@@ -142,6 +142,24 @@ fn inspect_refuses_bad_meshes_with_a_clear_error() {
 }
 
 #[test]
+fn an_object_folder_stands_for_its_manifest_and_errors_name_their_cause_once() {
+    let folder = repo().join("examples/objects/mug");
+    assert_eq!(
+        ok_json(&["inspect", path(&folder)], None),
+        ok_json(&["inspect", path(&example("mug"))], None)
+    );
+    let dir = tempfile::tempdir().expect("temp dir");
+    let stderr = failure(&["inspect", path(dir.path())]);
+    assert!(stderr.contains("object.toml"), "the hint names the manifest: {stderr}");
+    // An I/O error other than "not found" (a path through a regular file) is named once, not
+    // again by the printed error chain.
+    let file = dir.path().join("mesh.obj");
+    std::fs::write(&file, b"v 0 0 0\n").expect("written");
+    let stderr = failure(&["inspect", path(&file.join("inner.obj"))]);
+    assert_eq!(stderr.matches("os error").count(), 1, "{stderr}");
+}
+
+#[test]
 fn hand_fk_puts_the_middle_phalanx_where_the_proximal_joint_turns_it() {
     // rh_FFJ3 turns the index proximal phalanx (45 mm long, knuckle at (33, 0, 95) mm in the
     // palm frame) about the palm's x axis; the middle phalanx's origin is at its far end:

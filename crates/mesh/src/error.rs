@@ -24,6 +24,19 @@ pub enum MeshError {
         /// The underlying error.
         error: std::io::Error,
     },
+    /// A mesh was required ([`crate::LoadOptions::mesh_only`]) and an object manifest or
+    /// object folder was given.
+    #[error("{path}: is an object manifest where only a mesh file is accepted (hint: give the mesh file itself, with the manifest's category, parts and size as options)")]
+    NotAMesh {
+        /// The manifest or folder.
+        path: PathBuf,
+    },
+    /// A folder was given that holds no object manifest.
+    #[error("{path}: is a folder without an object manifest (hint: pass the object's mesh file or manifest, or a folder holding object.toml or object.json; `dexgrasp submit` takes folders of objects)")]
+    NotAnObjectFolder {
+        /// The folder.
+        path: PathBuf,
+    },
     /// The file is empty.
     #[error("{path}: the file is empty (hint: re-export the mesh; a zero-byte file usually means an interrupted copy)")]
     EmptyFile {

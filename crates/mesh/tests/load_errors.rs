@@ -283,6 +283,34 @@ fn json_manifest_single_part() {
 }
 
 #[test]
+fn an_object_folder_loads_as_its_manifest_and_a_folder_without_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "t.obj", TETRA.as_bytes());
+    // Only object.json: the folder is that manifest.
+    write(
+        dir.path(),
+        "object.json",
+        br#"{"category": "from_json", "mesh": "t.obj", "parts": {"source": "single"}}"#,
+    );
+    let folder = load(dir.path()).unwrap();
+    assert_eq!(folder.category, "from_json");
+    assert_eq!(folder.mesh.part_names, vec!["body"]);
+    // object.toml is preferred over object.json, and loading the folder is loading it.
+    let toml = write(dir.path(), "object.toml", b"category = \"from_toml\"\nmesh = \"t.obj\"\n");
+    let (folder, manifest) = (load(dir.path()).unwrap(), load(&toml).unwrap());
+    assert_eq!(folder.category, "from_toml");
+    assert_eq!(folder.mesh, manifest.mesh);
+    assert_eq!(folder.mesh.part_names, vec!["bottom", "sides"]);
+    assert_eq!(dexgrasp_mesh::object_manifest_in(dir.path()), Some(toml));
+
+    let empty = tempfile::tempdir().unwrap();
+    write(empty.path(), "t.obj", TETRA.as_bytes());
+    let err = load(empty.path()).unwrap_err();
+    assert!(matches!(err, MeshError::NotAnObjectFolder { .. }), "{err}");
+    assert!(err.to_string().contains("object.toml"), "the hint names the manifest: {err}");
+}
+
+#[test]
 fn a_read_error_names_its_cause_once() {
     // A path through a regular file fails with an I/O error other than "not found".
     let dir = tempfile::tempdir().unwrap();

@@ -344,7 +344,8 @@ pub fn load_uploaded(
     real_size: Option<f64>,
     scratch: &Path,
 ) -> Result<LoadedObject, MeshError> {
-    let options = LoadOptions { category, real_size, ..LoadOptions::default() };
+    // Uploaded files only: a "mesh" that is an object manifest could name any file here.
+    let options = LoadOptions { category, real_size, mesh_only: true, ..LoadOptions::default() };
     let manifest_parts = match (&parts.labels, &parts.single_part, &parts.labels_checksum) {
         (Some(_), Some(_), _) | (None, Some(_), Some(_)) => {
             return Err(MeshError::Manifest {
@@ -377,8 +378,10 @@ pub fn load_uploaded(
         path: path.clone(),
         message: format!("cannot write the object manifest: {e}"),
     })?;
-    std::fs::write(&path, text).map_err(|source| MeshError::Io { path: path.clone(), error: source })?;
-    dexgrasp_mesh::load_object(&path, &options)
+    std::fs::write(&path, text)
+        .map_err(|source| MeshError::Io { path: path.clone(), error: source })?;
+    // The manifest is ours, and the loader refuses a manifest as a manifest's mesh.
+    dexgrasp_mesh::load_object(&path, &LoadOptions { mesh_only: false, ..options })
 }
 
 fn absolute(path: &Path) -> PathBuf {
@@ -538,5 +541,52 @@ mod tests {
         assert_eq!(load(&labelled).unwrap().mesh.part_names, ["all"]);
         let wrong = UploadedParts { labels_checksum: Some("00".repeat(32)), ..labelled };
         assert!(load(&wrong).is_err());
+    }
+
+    #[test]
+    fn an_uploaded_mesh_that_is_an_object_manifest_reads_nothing_it_names() {
+        // A manifest uploaded as the mesh, naming a mesh elsewhere on this machine (here the
+        // example mug, which would load): refused in every part-source branch.
+        let upload = tempfile::tempdir().unwrap();
+        let scratch = tempfile::tempdir().unwrap();
+        let elsewhere = mug().canonicalize().unwrap();
+        let toml = upload.path().join("mesh.toml");
+        std::fs::write(&toml, format!("mesh = {:?}\n", elsewhere.display().to_string())).unwrap();
+        let json = upload.path().join("mesh.upload");
+        let manifest = serde_json::json!({"mesh": elsewhere, "parts": {"source": "single"}});
+        std::fs::write(&json, manifest.to_string()).unwrap();
+        assert!(dexgrasp_mesh::load_object(&toml, &LoadOptions::default()).is_ok());
+        let labels = upload.path().join("labels.json");
+        let names = upload.path().join("names.json");
+        std::fs::write(&labels, br#"{"0": 0}"#).unwrap();
+        std::fs::write(&names, br#"{"0": "all"}"#).unwrap();
+        let branches = [
+            UploadedParts::default(),
+            UploadedParts { single_part: Some("whole".into()), ..Default::default() },
+            UploadedParts { labels: Some((labels.clone(), names.clone())), ..Default::default() },
+            UploadedParts {
+                labels: Some((labels, names)),
+                labels_checksum: Some("00".repeat(32)),
+                single_part: None,
+            },
+        ];
+        for mesh in [&toml, &json] {
+            for parts in &branches {
+                let err = load_uploaded(mesh, parts, None, None, scratch.path()).unwrap_err();
+                let refused = matches!(err, MeshError::NotAMesh { .. })
+                    || matches!(&err, MeshError::Manifest { message, .. }
+                        if message.contains("must name a mesh file"));
+                assert!(refused, "{}: {parts:?}: {err}", mesh.display());
+            }
+        }
+        // Nor does a folder stand for its manifest then (the object-mesh download reads stored
+        // meshes with the same option).
+        std::fs::copy(&toml, upload.path().join("object.toml")).unwrap();
+        let opts = LoadOptions { mesh_only: true, ..LoadOptions::default() };
+        assert!(dexgrasp_mesh::load_object(upload.path(), &LoadOptions::default()).is_ok());
+        assert!(matches!(
+            dexgrasp_mesh::load_object(upload.path(), &opts),
+            Err(MeshError::NotAMesh { .. })
+        ));
     }
 }

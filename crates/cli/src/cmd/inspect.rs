@@ -9,7 +9,8 @@ use serde_json::json;
 /// Arguments of `dexgrasp inspect`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The object: a mesh (OBJ, STL, PLY, glTF, GLB) or an object manifest (JSON/TOML).
+    /// The object: a mesh (OBJ, STL, PLY, glTF, GLB), an object manifest (JSON/TOML) or an
+    /// object folder (holding `object.toml` or `object.json`).
     pub object: PathBuf,
     /// Object category used in captions (default: the manifest's, else the file stem).
     #[arg(long = "name")]

@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::Context as _;
+use dexgrasp_mesh::{object_manifest_in, OBJECT_MANIFESTS};
 use serde_json::{json, Map, Value};
 
 use super::status::{fetch_batch, is_terminal, job_progress, send, summarize, ServerArgs};
@@ -30,8 +31,6 @@ use super::status::{fetch_batch, is_terminal, job_progress, send, summarize, Ser
 const MESH_EXTENSIONS: [&str; 5] = ["obj", "stl", "ply", "glb", "gltf"];
 /// Manifest keys of an object entry that name files to upload.
 const FILE_KEYS: [&str; 3] = ["mesh", "face_labels", "part_names"];
-/// File names of an object folder's manifest, in order of preference.
-const OBJECT_MANIFESTS: [&str; 2] = ["object.toml", "object.json"];
 
 /// Arguments of `dexgrasp submit`.
 #[derive(Debug, clap::Args)]
@@ -190,11 +189,6 @@ fn plan(input: &Path) -> anyhow::Result<Upload> {
     let name = object["name"].as_str().unwrap_or("batch").to_owned();
     upload.manifest = json!({ "name": name, "objects": [object] });
     Ok(upload)
-}
-
-/// The object manifest of `dir`, if it is an object folder.
-fn object_manifest_in(dir: &Path) -> Option<PathBuf> {
-    OBJECT_MANIFESTS.iter().map(|f| dir.join(f)).find(|p| p.is_file())
 }
 
 /// A batch manifest as given: its files are relative to its own folder.

@@ -26,7 +26,8 @@ const CHUNK: u64 = 256;
 /// Arguments of `dexgrasp synth`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The object: a mesh (OBJ, STL, PLY, glTF, GLB) or an object manifest (JSON/TOML).
+    /// The object: a mesh (OBJ, STL, PLY, glTF, GLB), an object manifest (JSON/TOML) or an
+    /// object folder (holding `object.toml` or `object.json`).
     pub object: PathBuf,
     /// Name of the target part (see `dexgrasp inspect`).
     #[arg(long)]

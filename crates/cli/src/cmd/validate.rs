@@ -19,7 +19,8 @@ use dexgrasp_validate::{validate_records, Report, ValidateConfig};
 /// Arguments of `dexgrasp validate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The object the grasps were made for: a mesh or an object manifest (JSON/TOML).
+    /// The object the grasps were made for: a mesh, an object manifest (JSON/TOML) or an object
+    /// folder.
     pub object: PathBuf,
     /// Candidate grasps, JSON Lines (the synth schema, or records with only `wrist` + `joints`).
     #[arg(long)]

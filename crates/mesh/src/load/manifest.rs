@@ -8,6 +8,16 @@ use serde::{Deserialize, Serialize};
 use super::{Format, SINGLE_PART_NAME};
 use crate::MeshError;
 
+/// File names of an object folder's manifest, in order of preference: a folder holding one of
+/// these is an object folder, which every command that takes an object accepts in its place.
+pub const OBJECT_MANIFESTS: [&str; 2] = ["object.toml", "object.json"];
+
+/// The manifest of object folder `dir` (the first of [`OBJECT_MANIFESTS`] that is a file), or
+/// `None` when `dir` is not an object folder.
+pub fn object_manifest_in(dir: &Path) -> Option<PathBuf> {
+    OBJECT_MANIFESTS.iter().map(|name| dir.join(name)).find(|path| path.is_file())
+}
+
 /// An object manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

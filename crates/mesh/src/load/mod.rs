@@ -21,7 +21,7 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
 use crate::{MeshError, RawMesh, Repair};
-pub use manifest::{Manifest, PartSource};
+pub use manifest::{object_manifest_in, Manifest, PartSource, OBJECT_MANIFESTS};
 pub use sniff::Format;
 
 /// Options for [`load_object`].
@@ -44,6 +44,10 @@ pub struct LoadOptions {
     pub category: Option<String>,
     /// Real size of the object as its bounding-box diagonal, m (overrides the manifest).
     pub real_size: Option<f64>,
+    /// Read nothing but the file given, which must be a mesh: an object manifest or folder is
+    /// refused ([`MeshError::NotAMesh`]). For files from elsewhere (uploads), since a manifest
+    /// may name any path on this machine as its mesh or labels.
+    pub mesh_only: bool,
 }
 
 impl Default for LoadOptions {
@@ -56,6 +60,7 @@ impl Default for LoadOptions {
             part_names: None,
             category: None,
             real_size: None,
+            mesh_only: false,
         }
     }
 }
@@ -113,14 +118,25 @@ impl Soup {
 /// Name of the single part of a mesh that has no part structure.
 pub const SINGLE_PART_NAME: &str = "body";
 
-/// Loads an object from a mesh file (OBJ, STL, PLY, glTF, GLB) or an object manifest (JSON/TOML).
+/// Loads an object from a mesh file (OBJ, STL, PLY, glTF, GLB), an object manifest (JSON/TOML)
+/// or an object folder (one holding a manifest named in [`OBJECT_MANIFESTS`]).
 ///
 /// The result is validated (finite coordinates, indices in range, size limits, no empty part) and
 /// safely repaired (exact duplicate vertices merged, degenerate faces dropped), every repair listed
 /// in [`LoadedObject::repairs`].
 pub fn load_object(path: &Path, opts: &LoadOptions) -> Result<LoadedObject, MeshError> {
+    if path.is_dir() {
+        return match object_manifest_in(path) {
+            Some(_) if opts.mesh_only => Err(MeshError::NotAMesh { path: path.to_path_buf() }),
+            Some(manifest) => load_object(&manifest, opts),
+            None => Err(MeshError::NotAnObjectFolder { path: path.to_path_buf() }),
+        };
+    }
     let bytes = read_file(path)?;
     let format = sniff::check_format(path, &bytes)?;
+    if opts.mesh_only && matches!(format, Format::Json | Format::Toml) {
+        return Err(MeshError::NotAMesh { path: path.to_path_buf() });
+    }
     let (mesh_path, mesh_bytes, mesh_format, source, mut category, mut real_size) =
         if let Some(m) = manifest::parse(path, &bytes, format)? {
             let mesh_path = m.mesh_path(path);

@@ -147,7 +147,8 @@ fn normalised_obj(bytes: &[u8], stored: Option<Value>, name: &str) -> ApiResult<
     // An extension the loader does not know: the format is sniffed from the content.
     let path = dir.path().join("mesh.upload");
     std::fs::write(&path, bytes).map_err(|e| internal(format!("temporary file: {e}")))?;
-    let loaded = dexgrasp_mesh::load_object(&path, &dexgrasp_mesh::LoadOptions::default())
+    let options = dexgrasp_mesh::LoadOptions { mesh_only: true, ..Default::default() };
+    let loaded = dexgrasp_mesh::load_object(&path, &options)
         .map_err(|e| internal(format!("the stored mesh no longer loads: {e}")))?;
     let (scale, translation) = match stored
         .and_then(|v| serde_json::from_value::<dexgrasp_format::ObjectTransform>(v).ok())
