@@ -578,14 +578,22 @@ async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
     assert_eq!(details[0]["object"], "junk");
 
     // A "mesh" that is an object manifest naming a file of the server's (a mesh that would
-    // load): 422 naming the object, the file not read.
+    // load): 422 naming the object, the file not read. A glTF whose buffer is a file of the
+    // server's: the same.
     let elsewhere = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../examples/objects/mug/mug.obj")
         .canonicalize()
         .expect("the example mug");
-    for (file, text) in [
-        ("pointer.toml", format!("mesh = {:?}\n", elsewhere.display().to_string())),
-        ("pointer.json", json!({"mesh": elsewhere}).to_string()),
+    let gltf = json!({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                       "min": [0, 0, 0], "max": [1, 1, 0]}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}],
+        "buffers": [{"byteLength": 36, "uri": elsewhere}]});
+    for (file, text, problem) in [
+        ("pointer.toml", format!("mesh = {:?}\n", elsewhere.display().to_string()), "only a mesh"),
+        ("pointer.json", json!({"mesh": elsewhere}).to_string(), "only a mesh file"),
+        ("pointer.gltf", gltf.to_string(), "outside the glTF"),
     ] {
         let manifest = json!({"objects": [{"name": "pointer", "mesh": file}]});
         let (status, body) =
@@ -593,10 +601,7 @@ async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
         assert_eq!(status, 422, "{file}: {body}");
         let detail = &body["error"]["details"][0];
         assert_eq!(detail["object"], "pointer", "{body}");
-        assert!(
-            detail["error"].as_str().is_some_and(|e| e.contains("only a mesh file")),
-            "{file}: {body}"
-        );
+        assert!(detail["error"].as_str().is_some_and(|e| e.contains(problem)), "{file}: {body}");
     }
 
     // Malformed manifests: 400 malformed_manifest.

@@ -392,3 +392,42 @@ fn glb_nodes_are_parts_with_transforms() {
     let min_x = xs.iter().cloned().fold(f64::INFINITY, f64::min);
     assert!((min_x - 2.0).abs() < 1e-12, "translation applied: {xs:?}");
 }
+
+/// A glTF of one triangle whose buffer is `uri`.
+fn gltf_with_buffer(uri: &str) -> String {
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+"nodes":[{{"name":"tri","mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}}],
+"buffers":[{{"byteLength":36,"uri":"{uri}"}}]}}"#
+    )
+}
+
+#[test]
+fn gltf_buffers_in_other_files_are_read_unless_only_the_mesh_file_may_be() {
+    let dir = tempfile::tempdir().unwrap();
+    let positions: [f32; 9] = [0., 0., 0., 1., 0., 0., 0., 1., 0.];
+    let bin: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
+    let bin_path = write(dir.path(), "tri.bin", &bin);
+    let mesh_only = LoadOptions { mesh_only: true, ..LoadOptions::default() };
+    let beside = write(dir.path(), "beside.gltf", gltf_with_buffer("tri.bin").as_bytes());
+    let absolute = gltf_with_buffer(&bin_path.display().to_string());
+    let absolute = write(dir.path(), "absolute.gltf", absolute.as_bytes());
+    for gltf in [&beside, &absolute] {
+        // A local file may use the buffer files it names (the usual .gltf + .bin pair)...
+        let loaded = load(gltf).unwrap();
+        assert_eq!(loaded.mesh.vertices.len(), 3, "{}", gltf.display());
+        // ...a file from elsewhere may not.
+        let err = load_object(gltf, &mesh_only).unwrap_err();
+        assert!(matches!(err, MeshError::Parse { .. }), "{err}");
+        assert!(err.to_string().contains("outside the glTF"), "{err}");
+    }
+    // Buffers inside the file are read either way.
+    let uri =
+        "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA";
+    let embedded = write(dir.path(), "embedded.gltf", gltf_with_buffer(uri).as_bytes());
+    let loaded = load_object(&embedded, &mesh_only).unwrap();
+    assert_eq!(loaded.mesh, load(&beside).unwrap().mesh);
+}

@@ -9,16 +9,27 @@ use nalgebra::{Matrix4, Point3};
 use super::Soup;
 use crate::MeshError;
 
-pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Soup, MeshError> {
+/// With `external_files` false only the file's own bytes are read: a buffer whose URI names
+/// a file (relative or absolute) is an error, so a glTF from elsewhere cannot make the loader
+/// read this machine's files (or `/dev/zero`, without end).
+pub(crate) fn parse(path: &Path, bytes: &[u8], external_files: bool) -> Result<Soup, MeshError> {
     let err = |message: String| MeshError::Parse {
         path: path.to_path_buf(),
         format: "glTF".to_string(),
         message,
     };
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(e.to_string()))?;
-    let base = path.parent();
-    let buffers = gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
-        .map_err(|e| err(format!("cannot read buffers: {e}")))?;
+    // Without a base folder the gltf crate decodes `data:` URIs and refuses file references.
+    let base = if external_files { path.parent() } else { None };
+    let buffers =
+        gltf::import_buffers(&gltf.document, base, gltf.blob.clone()).map_err(|e| match e {
+            gltf::Error::ExternalReferenceInSliceImport => {
+                err("a buffer refers to a file outside the glTF, which is not read here (hint: \
+                 upload a GLB, or a glTF with its buffers embedded as data: URIs)"
+                    .into())
+            }
+            e => err(format!("cannot read buffers: {e}")),
+        })?;
     let mut soup = Soup::default();
     let roots: Vec<gltf::Node> =
         match gltf.document.default_scene().or_else(|| gltf.document.scenes().next()) {

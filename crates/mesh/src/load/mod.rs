@@ -45,8 +45,9 @@ pub struct LoadOptions {
     /// Real size of the object as its bounding-box diagonal, m (overrides the manifest).
     pub real_size: Option<f64>,
     /// Read nothing but the file given, which must be a mesh: an object manifest or folder is
-    /// refused ([`MeshError::NotAMesh`]). For files from elsewhere (uploads), since a manifest
-    /// may name any path on this machine as its mesh or labels.
+    /// refused ([`MeshError::NotAMesh`]), and so is a glTF buffer outside the file (GLB blobs
+    /// and `data:` URIs are read). For files from elsewhere (uploads), since a manifest may name
+    /// any path on this machine as its mesh or labels, and a glTF buffer URI any file.
     pub mesh_only: bool,
 }
 
@@ -175,7 +176,7 @@ pub fn load_object(path: &Path, opts: &LoadOptions) -> Result<LoadedObject, Mesh
         _ => return Err(MeshError::LabelsWithoutNames),
     };
 
-    let mut soup = parse_mesh(&mesh_path, &mesh_bytes, mesh_format)?;
+    let mut soup = parse_mesh(&mesh_path, &mesh_bytes, mesh_format, !opts.mesh_only)?;
     check_limits(&soup, opts)?;
     clean::validate(&soup)?;
     let checksum = labels::face_order_checksum(&soup.faces);
@@ -215,12 +216,19 @@ pub fn load_object(path: &Path, opts: &LoadOptions) -> Result<LoadedObject, Mesh
     Ok(LoadedObject { category, mesh, real_size, label_checksum: Some(checksum), repairs })
 }
 
-fn parse_mesh(path: &Path, bytes: &[u8], format: Format) -> Result<Soup, MeshError> {
+/// `external_files`: whether a glTF may read buffers from files beside it (or anywhere its
+/// URIs point).
+fn parse_mesh(
+    path: &Path,
+    bytes: &[u8],
+    format: Format,
+    external_files: bool,
+) -> Result<Soup, MeshError> {
     match format {
         Format::Obj => obj::parse(path, bytes),
         Format::Stl => stl::parse(path, bytes),
         Format::Ply => ply::parse(path, bytes),
-        Format::Gltf | Format::Glb => gltf_file::parse(path, bytes),
+        Format::Gltf | Format::Glb => gltf_file::parse(path, bytes, external_files),
         Format::Json | Format::Toml => {
             Err(MeshError::UnrecognisedFormat { path: path.to_path_buf() })
         }
