@@ -101,19 +101,20 @@ pub enum MeshError {
         vertex_count: usize,
     },
     /// The mesh is larger than the configured limit.
-    #[error("the mesh has {count} {what}, more than the limit of {limit} (hint: decimate the mesh or raise the limit in the load options)")]
+    #[error("the mesh has at least {count} {what}, more than the limit of {limit} (hint: decimate the mesh or raise the limit in the load options)")]
     TooLarge {
         /// "vertices" or "faces".
         what: &'static str,
-        /// How many the mesh has.
+        /// How many the mesh has, or (where reading stopped at the limit) how many were read.
         count: usize,
         /// The configured limit.
         limit: usize,
     },
     /// The mesh has more parts than the configured limit.
-    #[error("the mesh has {count} parts, more than the limit of {limit} (hint: merge its groups into the parts worth grasping, load it as one part with `[parts] source = \"single\"`, or raise the limit in the load options)")]
+    #[error("the mesh has at least {count} parts, more than the limit of {limit} (hint: merge its groups into the parts worth grasping, load it as one part with `[parts] source = \"single\"`, or raise the limit in the load options)")]
     TooManyParts {
-        /// How many parts the mesh has.
+        /// How many parts the mesh has, or (where reading stopped at the limit on group names)
+        /// how many names were read.
         count: usize,
         /// The configured limit.
         limit: usize,

@@ -136,7 +136,80 @@ fn too_many_faces_and_vertices() {
     assert!(matches!(err, MeshError::TooLarge { what: "faces", count: 4, limit: 3 }), "{err}");
     let opts = LoadOptions { max_vertices: 2, ..LoadOptions::default() };
     let err = load_object(&path, &opts).unwrap_err();
-    assert!(matches!(err, MeshError::TooLarge { what: "vertices", .. }), "{err}");
+    // Reading stops at the vertex over the limit.
+    assert!(matches!(err, MeshError::TooLarge { what: "vertices", count: 3, limit: 2 }), "{err}");
+}
+
+/// A binary little-endian PLY header for `vertices` x/y/z floats and `faces` uchar/int lists,
+/// after `before` (element declarations ahead of them).
+fn ply_header(before: &str, vertices: u64, faces: u64) -> Vec<u8> {
+    format!(
+        "ply\nformat binary_little_endian 1.0\n{before}element vertex {vertices}\n\
+         property float x\nproperty float y\nproperty float z\nelement face {faces}\n\
+         property list uchar int vertex_indices\nend_header\n"
+    )
+    .into_bytes()
+}
+
+#[test]
+fn every_format_is_held_to_the_limits_as_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    // A PLY that states four billion vertices (and holds ten bytes): refused by its header,
+    // not read until its data runs out.
+    let mut huge = ply_header("", 4_000_000_000, 1);
+    huge.extend_from_slice(&[0; 10]);
+    let err = load(&write(dir.path(), "huge.ply", &huge)).unwrap_err();
+    assert!(
+        matches!(err, MeshError::TooLarge { what: "vertices", count: 4_000_000_000, .. }),
+        "{err}"
+    );
+    // A PLY with an element ahead of its mesh: read past, the mesh read as usual.
+    let mut ply = ply_header("element extra 2\nproperty uchar a\n", 3, 1);
+    ply.extend_from_slice(&[7, 7]);
+    for v in [[0f32, 0., 0.], [1., 0., 0.], [0., 1., 0.]] {
+        v.iter().for_each(|c| ply.extend_from_slice(&c.to_le_bytes()));
+    }
+    ply.push(3);
+    [0i32, 1, 2].iter().for_each(|i| ply.extend_from_slice(&i.to_le_bytes()));
+    let loaded = load(&write(dir.path(), "extra.ply", &ply)).unwrap();
+    assert_eq!((loaded.mesh.vertices.len(), loaded.mesh.faces), (3, vec![[0, 1, 2]]));
+    let opts = LoadOptions { max_faces: 0, ..LoadOptions::default() };
+    let err = load_object(&dir.path().join("extra.ply"), &opts).unwrap_err();
+    assert!(matches!(err, MeshError::TooLarge { what: "faces", count: 1, .. }), "{err}");
+
+    // A binary STL stating more triangles than the limit, refused before it is read.
+    let mut stl = vec![0u8; 80];
+    stl.extend_from_slice(&3u32.to_le_bytes());
+    stl.extend_from_slice(&[0; 150]);
+    let opts = LoadOptions { max_faces: 2, ..LoadOptions::default() };
+    let err = load_object(&write(dir.path(), "three.stl", &stl), &opts).unwrap_err();
+    assert!(matches!(err, MeshError::TooLarge { what: "faces", count: 3, limit: 2 }), "{err}");
+
+    // A glTF mesh is read again for every node that uses it: two nodes of a triangle are six
+    // vertices, over a limit of five as the second node is read.
+    let glb = write(dir.path(), "two.glb", &glb_two_nodes());
+    let opts = LoadOptions { max_vertices: 5, ..LoadOptions::default() };
+    let err = load_object(&glb, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::TooLarge { what: "vertices", count: 6, .. }), "{err}");
+
+    // An OBJ polygon's corners beyond the third are a triangle each.
+    let fan = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 1 0\nf 1 2 3 4 5\n";
+    let opts = LoadOptions { max_faces: 2, ..LoadOptions::default() };
+    let err = load_object(&write(dir.path(), "fan.obj", fan.as_bytes()), &opts).unwrap_err();
+    assert!(matches!(err, MeshError::TooLarge { what: "faces", count: 3, limit: 2 }), "{err}");
+
+    // Group names, used or not, are capped at the face limit: past it the file is refused as
+    // having too many parts, without reading on.
+    let mut names = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    (0..5).for_each(|i| names.push_str(&format!("g unused{i}\n")));
+    names.push_str("g used\nf 1 2 3\n");
+    let path = write(dir.path(), "names.obj", names.as_bytes());
+    let opts = LoadOptions { max_faces: 4, max_parts: 2, ..LoadOptions::default() };
+    let err = load_object(&path, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::TooManyParts { count: 5, limit: 2 }), "{err}");
+    // Within it, unused names are dropped and do not count as parts.
+    let opts = LoadOptions { max_faces: 6, max_parts: 1, ..LoadOptions::default() };
+    assert_eq!(load_object(&path, &opts).unwrap().mesh.part_names, vec!["used"]);
 }
 
 #[test]

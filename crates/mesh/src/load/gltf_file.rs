@@ -12,7 +12,12 @@ use crate::MeshError;
 /// With `external_files` false only the file's own bytes are read: a buffer whose URI names
 /// a file (relative or absolute) is an error, so a glTF from elsewhere cannot make the loader
 /// read this machine's files (or `/dev/zero`, without end).
-pub(crate) fn parse(path: &Path, bytes: &[u8], external_files: bool) -> Result<Soup, MeshError> {
+pub(crate) fn parse(
+    path: &Path,
+    bytes: &[u8],
+    mut soup: Soup,
+    external_files: bool,
+) -> Result<Soup, MeshError> {
     let err = |message: String| MeshError::Parse {
         path: path.to_path_buf(),
         format: "glTF".to_string(),
@@ -30,7 +35,6 @@ pub(crate) fn parse(path: &Path, bytes: &[u8], external_files: bool) -> Result<S
             }
             e => err(format!("cannot read buffers: {e}")),
         })?;
-    let mut soup = Soup::default();
     let roots: Vec<gltf::Node> =
         match gltf.document.default_scene().or_else(|| gltf.document.scenes().next()) {
             Some(scene) => scene.nodes().collect(),
@@ -53,7 +57,7 @@ pub(crate) fn parse(path: &Path, bytes: &[u8], external_files: bool) -> Result<S
                 .or(mesh.name())
                 .map(str::to_string)
                 .unwrap_or_else(|| format!("node{}", node.index()));
-            let group = soup.group(&name);
+            let group = soup.group(&name)?;
             let flips = node_in_root.fixed_view::<3, 3>(0, 0).determinant() < 0.0;
             for primitive in mesh.primitives() {
                 if primitive.mode() != gltf::mesh::Mode::Triangles {
@@ -67,7 +71,7 @@ pub(crate) fn parse(path: &Path, bytes: &[u8], external_files: bool) -> Result<S
                 let offset = soup.vertices.len() as u64;
                 for p in positions {
                     let p = Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-                    soup.vertices.push(node_in_root.transform_point(&p));
+                    soup.push_vertex(node_in_root.transform_point(&p))?;
                 }
                 let count = soup.vertices.len() as u64 - offset;
                 let indices: Vec<u64> = match reader.read_indices() {
@@ -93,8 +97,7 @@ pub(crate) fn parse(path: &Path, bytes: &[u8], external_files: bool) -> Result<S
                             vertex_count: count as usize,
                         });
                     }
-                    soup.faces.push(face);
-                    soup.face_groups.push(group);
+                    soup.push_face(face, group)?;
                 }
             }
         }

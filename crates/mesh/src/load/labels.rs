@@ -96,10 +96,10 @@ pub(crate) fn apply(
         }
         names.insert(label, name.to_string());
     }
-    soup.group_names.clear();
+    soup.set_group_names(Vec::new());
     let mut label_to_group = BTreeMap::new();
     for (label, name) in &names {
-        label_to_group.insert(*label, soup.group(name));
+        label_to_group.insert(*label, soup.group(name)?);
     }
     let mut used = vec![false; soup.group_names.len()];
     for (face, label) in labels.iter().enumerate() {

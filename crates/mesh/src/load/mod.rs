@@ -15,6 +15,7 @@ mod ply;
 mod sniff;
 mod stl;
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::Point3;
@@ -96,23 +97,114 @@ impl LoadedObject {
     }
 }
 
-/// A mesh as parsed, before validation: indices unchecked, one group index per face.
+/// The size limits of [`LoadOptions`] that the parsers check as they read, so that a file over
+/// them is refused before its mesh is built, whatever its format makes that cost (a PLY vertex
+/// costs its reader more memory than its 12 bytes, an OBJ polygon's every further corner is a
+/// triangle, a glTF mesh is read again for every node that uses it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Limits {
+    pub max_vertices: usize,
+    pub max_faces: usize,
+    pub max_parts: usize,
+}
+
+impl Limits {
+    fn of(opts: &LoadOptions) -> Self {
+        Self {
+            max_vertices: opts.max_vertices,
+            max_faces: opts.max_faces,
+            max_parts: opts.max_parts,
+        }
+    }
+
+    /// Distinct group names a file may declare. Parts are counted (against `max_parts`) only
+    /// once the part source is applied, since a file of many groups may be loaded as one part;
+    /// names are capped at `max_faces`, which no file with a use for its names exceeds, so that
+    /// their memory stays bounded too (beyond it the file is refused as having too many parts).
+    fn max_group_names(&self) -> usize {
+        self.max_faces.max(self.max_parts).max(1)
+    }
+
+    /// `count` vertices are within the limit.
+    pub fn check_vertices(&self, count: usize) -> Result<(), MeshError> {
+        if count > self.max_vertices {
+            return Err(MeshError::TooLarge { what: "vertices", count, limit: self.max_vertices });
+        }
+        Ok(())
+    }
+
+    /// `count` faces are within the limit.
+    pub fn check_faces(&self, count: usize) -> Result<(), MeshError> {
+        if count > self.max_faces {
+            return Err(MeshError::TooLarge { what: "faces", count, limit: self.max_faces });
+        }
+        Ok(())
+    }
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self::of(&LoadOptions::default())
+    }
+}
+
+/// A mesh as parsed, before validation: indices unchecked, one group index per face. The
+/// parsers add to it through [`Soup::push_vertex`], [`Soup::push_face`] and [`Soup::group`],
+/// which hold it to its [`Limits`].
 #[derive(Debug, Default)]
 pub(crate) struct Soup {
     pub vertices: Vec<Point3<f64>>,
     pub faces: Vec<[u64; 3]>,
     pub face_groups: Vec<u32>,
     pub group_names: Vec<String>,
+    /// `group_names` by name (a file may declare groups by the million).
+    group_index: HashMap<String, u32>,
+    pub limits: Limits,
 }
 
 impl Soup {
+    /// An empty soup held to `limits`.
+    pub fn new(limits: Limits) -> Self {
+        Self { limits, ..Self::default() }
+    }
+
+    /// Adds a vertex (an error once there would be more than the limit).
+    pub fn push_vertex(&mut self, vertex: Point3<f64>) -> Result<(), MeshError> {
+        self.limits.check_vertices(self.vertices.len() + 1)?;
+        self.vertices.push(vertex);
+        Ok(())
+    }
+
+    /// Adds a face of group `group` (an error once there would be more than the limit).
+    pub fn push_face(&mut self, face: [u64; 3], group: u32) -> Result<(), MeshError> {
+        self.limits.check_faces(self.faces.len() + 1)?;
+        self.faces.push(face);
+        self.face_groups.push(group);
+        Ok(())
+    }
+
     /// Index of the group called `name`, created if new.
-    pub fn group(&mut self, name: &str) -> u32 {
-        if let Some(i) = self.group_names.iter().position(|n| n == name) {
-            return i as u32;
+    pub fn group(&mut self, name: &str) -> Result<u32, MeshError> {
+        if let Some(&i) = self.group_index.get(name) {
+            return Ok(i);
         }
+        if self.group_names.len() >= self.limits.max_group_names() {
+            let (count, limit) = (self.group_names.len() + 1, self.limits.max_parts);
+            return Err(MeshError::TooManyParts { count, limit });
+        }
+        let i = self.group_names.len() as u32;
         self.group_names.push(name.to_string());
-        (self.group_names.len() - 1) as u32
+        self.group_index.insert(name.to_string(), i);
+        Ok(i)
+    }
+
+    /// Replaces the group names (faces keep their indices).
+    pub fn set_group_names(&mut self, names: Vec<String>) {
+        self.group_index.clear();
+        for (i, name) in names.iter().enumerate() {
+            self.group_index.entry(name.clone()).or_insert(i as u32);
+        }
+        self.group_names = names;
     }
 }
 
@@ -176,14 +268,14 @@ pub fn load_object(path: &Path, opts: &LoadOptions) -> Result<LoadedObject, Mesh
         _ => return Err(MeshError::LabelsWithoutNames),
     };
 
-    let mut soup = parse_mesh(&mesh_path, &mesh_bytes, mesh_format, !opts.mesh_only)?;
-    check_limits(&soup, opts)?;
+    let mut soup =
+        parse_mesh(&mesh_path, &mesh_bytes, mesh_format, Limits::of(opts), !opts.mesh_only)?;
     clean::validate(&soup)?;
     let checksum = labels::face_order_checksum(&soup.faces);
     match &source {
         PartSource::Groups => {}
         PartSource::Single { name } => {
-            soup.group_names = vec![name.clone()];
+            soup.set_group_names(vec![name.clone()]);
             soup.face_groups.iter_mut().for_each(|g| *g = 0);
         }
         PartSource::Labels { labels: labels_path, names, checksum: stored } => {
@@ -191,7 +283,7 @@ pub fn load_object(path: &Path, opts: &LoadOptions) -> Result<LoadedObject, Mesh
         }
     }
     if soup.group_names.is_empty() {
-        soup.group_names.push(SINGLE_PART_NAME.to_string());
+        soup.set_group_names(vec![SINGLE_PART_NAME.to_string()]);
     }
     if soup.group_names.len() > opts.max_parts {
         return Err(MeshError::TooManyParts {
@@ -222,35 +314,19 @@ fn parse_mesh(
     path: &Path,
     bytes: &[u8],
     format: Format,
+    limits: Limits,
     external_files: bool,
 ) -> Result<Soup, MeshError> {
+    let soup = Soup::new(limits);
     match format {
-        Format::Obj => obj::parse(path, bytes),
-        Format::Stl => stl::parse(path, bytes),
-        Format::Ply => ply::parse(path, bytes),
-        Format::Gltf | Format::Glb => gltf_file::parse(path, bytes, external_files),
+        Format::Obj => obj::parse(path, bytes, soup),
+        Format::Stl => stl::parse(path, bytes, soup),
+        Format::Ply => ply::parse(path, bytes, soup),
+        Format::Gltf | Format::Glb => gltf_file::parse(path, bytes, soup, external_files),
         Format::Json | Format::Toml => {
             Err(MeshError::UnrecognisedFormat { path: path.to_path_buf() })
         }
     }
-}
-
-fn check_limits(soup: &Soup, opts: &LoadOptions) -> Result<(), MeshError> {
-    if soup.vertices.len() > opts.max_vertices {
-        return Err(MeshError::TooLarge {
-            what: "vertices",
-            count: soup.vertices.len(),
-            limit: opts.max_vertices,
-        });
-    }
-    if soup.faces.len() > opts.max_faces {
-        return Err(MeshError::TooLarge {
-            what: "faces",
-            count: soup.faces.len(),
-            limit: opts.max_faces,
-        });
-    }
-    Ok(())
 }
 
 /// Reads a whole file, mapping "missing" and "empty" to their own errors.

@@ -12,14 +12,13 @@ use nalgebra::Point3;
 use super::{Soup, SINGLE_PART_NAME};
 use crate::MeshError;
 
-pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Soup, MeshError> {
+pub(crate) fn parse(path: &Path, bytes: &[u8], mut soup: Soup) -> Result<Soup, MeshError> {
     let err = |line: usize, message: String| MeshError::Parse {
         path: path.to_path_buf(),
         format: "OBJ".to_string(),
         message: format!("line {line}: {message}"),
     };
     let text = String::from_utf8_lossy(bytes);
-    let mut soup = Soup::default();
     let mut group: Option<u32> = None;
     for (n, raw_line) in text.lines().enumerate() {
         let line_no = n + 1;
@@ -39,13 +38,13 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Soup, MeshError> {
                         .parse::<f64>()
                         .map_err(|_| err(line_no, format!("bad coordinate {tok:?}")))?;
                 }
-                soup.vertices.push(Point3::from(xyz));
+                soup.push_vertex(Point3::from(xyz))?;
             }
             "g" | "o" => {
                 let name: Vec<&str> = tokens.collect();
                 let name =
                     if name.is_empty() { SINGLE_PART_NAME.to_string() } else { name.join(" ") };
-                group = Some(soup.group(&name));
+                group = Some(soup.group(&name)?);
             }
             "f" => {
                 let count = soup.vertices.len() as i64;
@@ -81,14 +80,13 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Soup, MeshError> {
                 let g = match group {
                     Some(g) => g,
                     None => {
-                        let g = soup.group(SINGLE_PART_NAME);
+                        let g = soup.group(SINGLE_PART_NAME)?;
                         group = Some(g);
                         g
                     }
                 };
                 for k in 1..corners.len() - 1 {
-                    soup.faces.push([corners[0], corners[k], corners[k + 1]]);
-                    soup.face_groups.push(g);
+                    soup.push_face([corners[0], corners[k], corners[k + 1]], g)?;
                 }
             }
             _ => {}
@@ -113,6 +111,6 @@ pub(crate) fn drop_unused_groups(soup: &mut Soup) {
             names.push(name.clone());
         }
     }
-    soup.group_names = names;
+    soup.set_group_names(names);
     soup.face_groups.iter_mut().for_each(|g| *g = remap[*g as usize]);
 }
