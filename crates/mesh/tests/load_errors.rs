@@ -269,6 +269,38 @@ fn samesh_labels_applied() {
 }
 
 #[test]
+fn labels_are_read_entry_by_entry_as_a_json_map_and_stop_at_the_first_bad_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let names = write(dir.path(), "n.json", br#"{"3": "side", "7": "other"}"#);
+    let load_with = |labels: &str, names: &Path| {
+        let labels = write(dir.path(), "l.json", labels.as_bytes());
+        let opts = LoadOptions {
+            labels: Some(labels),
+            part_names: Some(names.to_path_buf()),
+            ..LoadOptions::default()
+        };
+        load_object(&mesh, &opts)
+    };
+    // A face given twice counts once and keeps its last label, as a JSON map would.
+    let obj = load_with(r#"{"0": 3, "1": 3, "2": 3, "3": 7, "0": 7}"#, &names).unwrap();
+    assert_eq!(obj.mesh.face_parts, vec![1, 0, 0, 1]);
+    // Entries are checked as they are read: the first bad one is the error.
+    let err = load_with(r#"{"0": 3, "x": 3, "1": "y"}"#, &names).unwrap_err();
+    assert!(err.to_string().contains(r#"key "x" is not a face index"#), "{err}");
+    let err = load_with(r#"{"0": 3, "1": 3"#, &names).unwrap_err();
+    assert!(matches!(err, MeshError::Labels { .. }), "{err}");
+    assert!(err.to_string().contains("not a JSON object"), "{err}");
+    let err = load_with("[3, 3, 3, 7]", &names).unwrap_err();
+    assert!(err.to_string().contains("not a JSON object"), "{err}");
+    // More named labels than faces cannot all have a face.
+    let many =
+        write(dir.path(), "many.json", br#"{"1": "a", "2": "b", "3": "c", "4": "d", "5": "e"}"#);
+    let err = load_with(&labels_json(&[1, 2, 3, 4]), &many).unwrap_err();
+    assert!(err.to_string().contains("more named labels than the mesh's 4 faces"), "{err}");
+}
+
+#[test]
 fn label_count_mismatch() {
     let dir = tempfile::tempdir().unwrap();
     let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());

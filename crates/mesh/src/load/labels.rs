@@ -37,25 +37,19 @@ pub(crate) fn apply(
 ) -> Result<(), MeshError> {
     let bad =
         |path: &Path, message: String| MeshError::Labels { path: path.to_path_buf(), message };
-    let labels_json: serde_json::Map<String, serde_json::Value> =
-        serde_json::from_slice(&read_file(labels_path)?)
-            .map_err(|e| bad(labels_path, format!("not a JSON object: {e}")))?;
-    let names_json: serde_json::Map<String, serde_json::Value> =
-        serde_json::from_slice(&read_file(names_path)?)
-            .map_err(|e| bad(names_path, format!("not a JSON object: {e}")))?;
-
+    let faces = soup.faces.len();
     let mut file_checksum = None;
-    let mut labels: Vec<Option<i64>> = vec![None; soup.faces.len()];
+    let mut labels: Vec<Option<i64>> = vec![None; faces];
+    // Faces labelled (a key given twice counts once, the last value kept, as in a JSON map),
+    // plus keys beyond the mesh's faces.
     let mut count = 0usize;
-    for (key, value) in &labels_json {
+    for_each_entry(&read_file(labels_path)?, labels_path, |key, value| {
         if key == CHECKSUM_KEY {
-            file_checksum = Some(
-                value
-                    .as_str()
-                    .ok_or_else(|| bad(labels_path, format!("`{CHECKSUM_KEY}` must be a string")))?
-                    .to_string(),
-            );
-            continue;
+            let checksum = value
+                .as_str()
+                .ok_or_else(|| bad(labels_path, format!("`{CHECKSUM_KEY}` must be a string")))?;
+            file_checksum = Some(checksum.to_string());
+            return Ok(());
         }
         let face: usize = key
             .parse()
@@ -63,11 +57,12 @@ pub(crate) fn apply(
         let label = value
             .as_i64()
             .ok_or_else(|| bad(labels_path, format!("label of face {face} is not an integer")))?;
-        count += 1;
-        if let Some(slot) = labels.get_mut(face) {
-            *slot = Some(label);
+        match labels.get_mut(face) {
+            Some(slot) => count += usize::from(slot.replace(label).is_none()),
+            None => count += 1,
         }
-    }
+        Ok(())
+    })?;
     for expected in [manifest_checksum, file_checksum.as_deref()].into_iter().flatten() {
         if !expected.eq_ignore_ascii_case(actual_checksum) {
             return Err(MeshError::LabelChecksumMismatch {
@@ -84,7 +79,7 @@ pub(crate) fn apply(
     }
 
     let mut names: BTreeMap<i64, String> = BTreeMap::new();
-    for (key, value) in &names_json {
+    for_each_entry(&read_file(names_path)?, names_path, |key, value| {
         let label: i64 = key
             .parse()
             .map_err(|_| bad(names_path, format!("key {key:?} is not an integer label")))?;
@@ -95,7 +90,16 @@ pub(crate) fn apply(
             return Err(bad(names_path, format!("label {label} has an empty name")));
         }
         names.insert(label, name.to_string());
-    }
+        // Every named label needs a face: more names than faces cannot all have one (and the
+        // names are kept, so their number stays bounded).
+        if names.len() > faces {
+            return Err(bad(
+                names_path,
+                format!("more named labels than the mesh's {faces} faces, which leaves some without a face"),
+            ));
+        }
+        Ok(())
+    })?;
     soup.set_group_names(Vec::new());
     let mut label_to_group = BTreeMap::new();
     for (label, name) in &names {
@@ -114,4 +118,64 @@ pub(crate) fn apply(
         return Err(MeshError::EmptyPart { name: soup.group_names[empty].clone() });
     }
     Ok(())
+}
+
+/// Calls `entry` on each key and value of the JSON object in `bytes`, in file order, as they are
+/// parsed: the object is never built, so a file costs the memory of one entry at a time (a
+/// labels file for two million faces would be a map of ~200 MB). The first error `entry`
+/// returns stops the parse and is returned.
+fn for_each_entry(
+    bytes: &[u8],
+    path: &Path,
+    entry: impl FnMut(&str, serde_json::Value) -> Result<(), MeshError>,
+) -> Result<(), MeshError> {
+    use serde::de::{DeserializeSeed, Deserializer, MapAccess, Visitor};
+
+    struct Entries<F> {
+        entry: F,
+        failed: Option<MeshError>,
+    }
+
+    impl<'de, F: FnMut(&str, serde_json::Value) -> Result<(), MeshError>> Visitor<'de>
+        for &mut Entries<F>
+    {
+        type Value = ();
+
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a JSON object")
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+            while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
+                let value: serde_json::Value = map.next_value()?;
+                if let Err(e) = (self.entry)(&key, value) {
+                    self.failed = Some(e);
+                    return Err(serde::de::Error::custom("stopped"));
+                }
+            }
+            Ok(())
+        }
+    }
+
+    impl<'de, F: FnMut(&str, serde_json::Value) -> Result<(), MeshError>> DeserializeSeed<'de>
+        for &mut Entries<F>
+    {
+        type Value = ();
+
+        fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<(), D::Error> {
+            deserializer.deserialize_map(self)
+        }
+    }
+
+    let mut entries = Entries { entry, failed: None };
+    let mut deserializer = serde_json::Deserializer::from_slice(bytes);
+    let parsed = (&mut entries).deserialize(&mut deserializer).and_then(|()| deserializer.end());
+    match (parsed, entries.failed) {
+        (_, Some(failed)) => Err(failed),
+        (Err(e), None) => Err(MeshError::Labels {
+            path: path.to_path_buf(),
+            message: format!("not a JSON object: {e}"),
+        }),
+        (Ok(()), None) => Ok(()),
+    }
 }
