@@ -536,3 +536,33 @@ fn gltf_buffers_in_other_files_are_read_unless_only_the_mesh_file_may_be() {
     let loaded = load_object(&embedded, &mesh_only).unwrap();
     assert_eq!(loaded.mesh, load(&beside).unwrap().mesh);
 }
+
+#[test]
+fn gltf_accessors_of_the_wrong_type_are_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    // One triangle (36 bytes of positions) and three indices of `component` (12 bytes).
+    let gltf = |position_component: u32, index_component: u32, index_type: &str, count: u32| {
+        let data = "AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAAAAAEAAAACAAAA";
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+"accessors":[{{"bufferView":0,"componentType":{position_component},"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+ {{"bufferView":1,"componentType":{index_component},"count":{count},"type":"{index_type}"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":12}}],
+"buffers":[{{"byteLength":48,"uri":"data:application/octet-stream;base64,{data}"}}]}}"#
+        )
+    };
+    // Unsigned 32-bit indices 0, 1, 2: the triangle.
+    let good = write(dir.path(), "good.gltf", gltf(5126, 5125, "SCALAR", 3).as_bytes());
+    assert_eq!(load(&good).unwrap().mesh.faces, vec![[0, 1, 2]]);
+    for (name, text, problem) in [
+        ("float_indices.gltf", gltf(5126, 5126, "SCALAR", 3), "indices are not unsigned"),
+        ("vector_indices.gltf", gltf(5126, 5125, "VEC3", 1), "indices are not unsigned"),
+        ("byte_positions.gltf", gltf(5121, 5125, "SCALAR", 3), "positions are not float VEC3"),
+        ("two_indices.gltf", gltf(5126, 5125, "SCALAR", 2), "not a multiple of 3"),
+    ] {
+        let err = load(&write(dir.path(), name, text.as_bytes())).unwrap_err();
+        assert!(matches!(err, MeshError::Parse { .. }), "{name}: {err}");
+        assert!(err.to_string().contains(problem), "{name}: {err}");
+    }
+}

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use gltf::accessor::{DataType, Dimensions};
 use nalgebra::{Matrix4, Point3};
 
 use super::Soup;
@@ -64,6 +65,24 @@ pub(crate) fn parse(
                     tracing::warn!(node = %name, mode = ?primitive.mode(), "skipping non-triangle primitive");
                     continue;
                 }
+                // The gltf crate reads an accessor as the type asked for, whatever its stated
+                // type (and panics on indices that are not unsigned integers): check both first.
+                let positions = primitive.get(&gltf::Semantic::Positions);
+                if positions.as_ref().is_some_and(|a| {
+                    a.data_type() != DataType::F32 || a.dimensions() != Dimensions::Vec3
+                }) {
+                    return Err(err(format!(
+                        "mesh of node {name:?}: positions are not float VEC3"
+                    )));
+                }
+                if primitive.indices().is_some_and(|a| {
+                    !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+                        || a.dimensions() != Dimensions::Scalar
+                }) {
+                    return Err(err(format!(
+                        "mesh of node {name:?}: indices are not unsigned integer scalars"
+                    )));
+                }
                 let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
                 let positions = reader
                     .read_positions()
@@ -74,16 +93,22 @@ pub(crate) fn parse(
                     soup.push_vertex(node_in_root.transform_point(&p))?;
                 }
                 let count = soup.vertices.len() as u64 - offset;
-                let indices: Vec<u64> = match reader.read_indices() {
-                    Some(ix) => ix.into_u32().map(u64::from).collect(),
-                    None => (0..count).collect(),
+                // Read as they come (an accessor may state more indices than its data holds,
+                // sparse accessors fill the rest with zeros), held to the face limit.
+                let mut indices: Box<dyn Iterator<Item = u64>> = match reader.read_indices() {
+                    Some(ix) => Box::new(ix.into_u32().map(u64::from)),
+                    None => Box::new(0..count),
                 };
-                if indices.len() % 3 != 0 {
-                    return Err(err(format!(
-                        "mesh of node {name:?}: index count not a multiple of 3"
-                    )));
-                }
-                for t in indices.chunks_exact(3) {
+                loop {
+                    let t = match (indices.next(), indices.next(), indices.next()) {
+                        (Some(a), Some(b), Some(c)) => [a, b, c],
+                        (None, None, None) => break,
+                        _ => {
+                            return Err(err(format!(
+                                "mesh of node {name:?}: index count not a multiple of 3"
+                            )))
+                        }
+                    };
                     let face = if flips {
                         [t[0] + offset, t[2] + offset, t[1] + offset]
                     } else {
