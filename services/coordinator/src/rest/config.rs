@@ -21,6 +21,11 @@ pub struct RestConfig {
     pub request_timeout: Duration,
     /// Requests served at once; beyond it requests get 503 with `Retry-After`.
     pub max_concurrent_requests: usize,
+    /// Batch uploads received and parsed at once; beyond it uploads get 503 with `Retry-After`
+    /// before their body is read. An upload holds up to `max_upload_bytes` in memory plus what
+    /// parsing its meshes takes, so this bounds the coordinator's memory for uploads at about
+    /// this many times that.
+    pub max_concurrent_uploads: usize,
     /// Grasps fetched per database round trip while exporting.
     pub export_chunk: u32,
 }
@@ -35,6 +40,7 @@ impl Default for RestConfig {
             max_objects_per_batch: 10_000,
             request_timeout: Duration::from_secs(60),
             max_concurrent_requests: 256,
+            max_concurrent_uploads: 2,
             export_chunk: 2_000,
         }
     }
@@ -51,6 +57,7 @@ impl std::fmt::Debug for RestConfig {
             .field("max_objects_per_batch", &self.max_objects_per_batch)
             .field("request_timeout", &self.request_timeout)
             .field("max_concurrent_requests", &self.max_concurrent_requests)
+            .field("max_concurrent_uploads", &self.max_concurrent_uploads)
             .field("export_chunk", &self.export_chunk)
             .finish()
     }

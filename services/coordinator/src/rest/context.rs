@@ -30,6 +30,8 @@ pub struct ApiContext {
     pub metrics: RestMetrics,
     /// Permits for concurrent requests.
     pub limiter: Arc<Semaphore>,
+    /// Permits for concurrent batch uploads (`RestConfig::max_concurrent_uploads`).
+    pub uploads: Arc<Semaphore>,
 }
 
 impl ApiContext {
@@ -55,7 +57,9 @@ impl ApiContext {
     ) -> Self {
         let metrics = RestMetrics::register(&registry);
         let limiter = Arc::new(Semaphore::new(config.max_concurrent_requests.max(1)));
-        Self { pool, store, config: Arc::new(config), draining, registry, metrics, limiter }
+        let uploads = Arc::new(Semaphore::new(config.max_concurrent_uploads.max(1)));
+        let config = Arc::new(config);
+        Self { pool, store, config, draining, registry, metrics, limiter, uploads }
     }
 
     /// Whether the coordinator is draining.

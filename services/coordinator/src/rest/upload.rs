@@ -361,6 +361,9 @@ fn parse_objects(
         .collect())
 }
 
+/// `Retry-After` of an upload refused because others are being received, seconds.
+const UPLOAD_RETRY_AFTER_SECS: u64 = 5;
+
 /// `POST /v1/batches`.
 pub async fn create(
     State(ctx): State<ApiContext>,
@@ -368,6 +371,16 @@ pub async fn create(
     mut multipart: Multipart,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     check(&ctx.config, &headers, Access::Operator)?;
+    // Held until the response: the body, its temporary files and the parse are this upload's.
+    let _upload = ctx.uploads.clone().try_acquire_owned().map_err(|_| {
+        ApiError::unavailable(
+            format!(
+                "{} batch upload(s) are being received already; retry later",
+                ctx.config.max_concurrent_uploads.max(1)
+            ),
+            UPLOAD_RETRY_AFTER_SECS,
+        )
+    })?;
     let limit = ctx.config.max_upload_bytes;
     let declared = headers
         .get(header::CONTENT_LENGTH)
