@@ -62,6 +62,15 @@ pub fn send(
     let response = request.send().with_context(|| {
         format!("{what}: cannot reach the server (hint: check --server / DEXGRASP_SERVER)")
     })?;
+    check_response(response, what)
+}
+
+/// `response` if its status is a success, else an error naming `what` with the API error's
+/// code and message.
+pub fn check_response(
+    response: reqwest::blocking::Response,
+    what: &str,
+) -> anyhow::Result<reqwest::blocking::Response> {
     if response.status().is_success() {
         return Ok(response);
     }

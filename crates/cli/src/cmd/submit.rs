@@ -25,7 +25,19 @@ use anyhow::Context as _;
 use dexgrasp_mesh::{object_manifest_in, OBJECT_MANIFESTS};
 use serde_json::{json, Map, Value};
 
-use super::status::{fetch_batch, is_terminal, job_progress, send, summarize, ServerArgs};
+use super::status::{
+    check_response, fetch_batch, is_terminal, job_progress, summarize, ServerArgs,
+};
+
+/// Times `submit` sends an upload again that the server refused as busy (503).
+const SUBMIT_RETRIES: u32 = 30;
+/// Wait before sending again when a 503 has no `Retry-After`, seconds.
+const SUBMIT_RETRY_SECS: u64 = 5;
+
+/// The whole seconds of a response's `Retry-After` header, if it has one.
+fn retry_after(response: &reqwest::blocking::Response) -> Option<u64> {
+    response.headers().get(reqwest::header::RETRY_AFTER)?.to_str().ok()?.trim().parse().ok()
+}
 
 /// Mesh file extensions a directory scan picks up.
 const MESH_EXTENSIONS: [&str; 5] = ["obj", "stl", "ply", "glb", "gltf"];
@@ -81,23 +93,51 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut upload = plan(&args.input)?;
     apply_overrides(&mut upload.manifest, &args)?;
 
-    let mut form = reqwest::blocking::multipart::Form::new().part(
-        "manifest",
-        reqwest::blocking::multipart::Part::text(serde_json::to_string(&upload.manifest)?)
-            .mime_str("application/json")?,
-    );
+    let manifest = serde_json::to_string(&upload.manifest)?;
+    let mut files = Vec::new();
     for (name, path) in &upload.files {
         let bytes =
             std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        form = form
-            .part("file", reqwest::blocking::multipart::Part::bytes(bytes).file_name(name.clone()));
+        files.push((name.clone(), bytes));
     }
+    let form = || -> anyhow::Result<reqwest::blocking::multipart::Form> {
+        let mut form = reqwest::blocking::multipart::Form::new().part(
+            "manifest",
+            reqwest::blocking::multipart::Part::text(manifest.clone())
+                .mime_str("application/json")?,
+        );
+        for (name, bytes) in &files {
+            let part = reqwest::blocking::multipart::Part::bytes(bytes.clone());
+            form = form.part("file", part.file_name(name.clone()));
+        }
+        Ok(form)
+    };
 
     let client = args.server.client(true)?;
-    let request =
-        args.server.authorize(client.post(args.server.url("/v1/batches")).multipart(form));
-    let created: Value =
-        send(request, "submit")?.json().context("submit: the server's answer is not JSON")?;
+    // A busy server (503, e.g. other uploads being received) stored nothing: the upload is sent
+    // again after its Retry-After, a bounded number of times.
+    let mut retries = 0;
+    let response = loop {
+        let request =
+            args.server.authorize(client.post(args.server.url("/v1/batches")).multipart(form()?));
+        let response = request.send().with_context(|| {
+            "submit: cannot reach the server (hint: check --server / DEXGRASP_SERVER)"
+        })?;
+        if response.status() != reqwest::StatusCode::SERVICE_UNAVAILABLE
+            || retries == SUBMIT_RETRIES
+        {
+            break response;
+        }
+        let wait = retry_after(&response).unwrap_or(SUBMIT_RETRY_SECS).clamp(1, 60);
+        retries += 1;
+        eprintln!(
+            "submit: the server is busy (503); retrying in {wait} s ({retries} of {SUBMIT_RETRIES})"
+        );
+        std::thread::sleep(Duration::from_secs(wait));
+    };
+    let created: Value = check_response(response, "submit")?
+        .json()
+        .context("submit: the server's answer is not JSON")?;
     let id = created["id"].as_str().map(str::to_owned).unwrap_or_else(|| created["id"].to_string());
     println!("{id}");
     eprintln!(
