@@ -232,3 +232,80 @@ impl Drop for WorkerProcess {
         let _ = self.child.wait();
     }
 }
+
+/// A batch upload sent over a raw connection that is slow to arrive: its headers and half its
+/// body now, the rest when [`SlowUpload::finish`] is called. Until then the server is receiving
+/// it (and holds one of its upload places).
+pub struct SlowUpload {
+    stream: tokio::net::TcpStream,
+    rest_of_body: Vec<u8>,
+}
+
+impl SlowUpload {
+    /// Starts `POST /v1/batches` to `address` with `token`: one object `name` whose mesh file
+    /// `mesh_name` holds `mesh`.
+    pub async fn start(
+        address: SocketAddr,
+        token: &str,
+        name: &str,
+        mesh_name: &str,
+        mesh: &str,
+    ) -> SlowUpload {
+        use tokio::io::AsyncWriteExt as _;
+        let boundary = "dexgrasp-slow-upload";
+        let manifest = serde_json::json!({"objects": [{"name": name, "mesh": mesh_name}]});
+        let body = format!(
+            "--{boundary}\r\nContent-Disposition: form-data; name=\"manifest\"\r\n\r\n{manifest}\r\n\
+             --{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"{mesh_name}\"\r\n\
+             Content-Type: application/octet-stream\r\n\r\n{mesh}\r\n--{boundary}--\r\n"
+        );
+        let head = format!(
+            "POST /v1/batches HTTP/1.1\r\nHost: {address}\r\nAuthorization: Bearer {token}\r\n\
+             Content-Type: multipart/form-data; boundary={boundary}\r\nContent-Length: {}\r\n\
+             Connection: close\r\n\r\n",
+            body.len()
+        );
+        let mut stream = tokio::net::TcpStream::connect(address).await.expect("connect");
+        let (now, later) = body.as_bytes().split_at(body.len() / 2);
+        stream.write_all(head.as_bytes()).await.expect("headers sent");
+        stream.write_all(now).await.expect("half the body sent");
+        SlowUpload { stream, rest_of_body: later.to_vec() }
+    }
+
+    /// Sends the rest of the body and returns the whole response as text.
+    pub async fn finish(mut self) -> String {
+        use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
+        self.stream.write_all(&self.rest_of_body).await.expect("rest of the body sent");
+        let mut response = String::new();
+        self.stream.read_to_string(&mut response).await.expect("response read");
+        response
+    }
+}
+
+/// What a server busy receiving uploads answers another: sends a malformed upload to `base`
+/// (`http://HOST:PORT`) until it is refused with 503, and returns that answer's `Retry-After`
+/// and body. A malformed upload is a 400 while the server still has a place for it, so no
+/// attempt stores anything; panics after 2 s of 400s.
+pub async fn busy_answer(base: &str, token: &str) -> (Option<String>, serde_json::Value) {
+    let client = reqwest::Client::new();
+    for _ in 0..200 {
+        let form = reqwest::multipart::Form::new().text("manifest", "{}");
+        let response = client
+            .post(format!("{base}/v1/batches"))
+            .bearer_auth(token)
+            .multipart(form)
+            .send()
+            .await
+            .expect("POST /v1/batches");
+        let status = response.status().as_u16();
+        let retry_after =
+            response.headers().get("retry-after").and_then(|v| v.to_str().ok()).map(str::to_owned);
+        let body = response.json().await.unwrap_or(serde_json::Value::Null);
+        if status == 503 {
+            return (retry_after, body);
+        }
+        assert_eq!(status, 400, "{body}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    panic!("the server did not refuse an upload as busy");
+}

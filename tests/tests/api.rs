@@ -11,6 +11,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use dexgrasp_coordinator::rest::{nodelay, router_with, ApiContext, RestConfig};
+use dexgrasp_e2e::{busy_answer, SlowUpload};
 use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_format::{GraspRecord, Validation, Wrist};
 use dexgrasp_store::testing::TestDatabase;
@@ -525,7 +526,6 @@ async fn stats_agree_with_rows_and_export_matches_the_query() {
 
 #[tokio::test]
 async fn uploads_beyond_the_concurrent_limit_are_refused_before_their_body_is_read() {
-    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
     let app = App::spawn(RestConfig {
         operator_token: Some(OPERATOR.into()),
         max_concurrent_uploads: 1,
@@ -533,65 +533,20 @@ async fn uploads_beyond_the_concurrent_limit_are_refused_before_their_body_is_re
     })
     .await;
     let before = app.stored_counts().await;
-    // An upload whose body arrives slowly: its headers and half its body now, the rest later.
-    let boundary = "dexgrasp-test-boundary";
-    let manifest = json!({"objects": [{"name": "mug", "mesh": "mug.obj"}]});
-    let body = format!(
-        "--{boundary}\r\nContent-Disposition: form-data; name=\"manifest\"\r\n\r\n{manifest}\r\n\
-         --{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"mug.obj\"\r\n\
-         Content-Type: application/octet-stream\r\n\r\n{}\r\n--{boundary}--\r\n",
-        mug_obj()
-    );
-    let address = app.base.trim_start_matches("http://").to_owned();
-    let mut slow = tokio::net::TcpStream::connect(&address).await.expect("connect");
-    let head = format!(
-        "POST /v1/batches HTTP/1.1\r\nHost: {address}\r\nAuthorization: Bearer {OPERATOR}\r\n\
-         Content-Type: multipart/form-data; boundary={boundary}\r\nContent-Length: {}\r\n\
-         Connection: close\r\n\r\n",
-        body.len()
-    );
-    let (first_half, second_half) = body.split_at(body.len() / 2);
-    slow.write_all(head.as_bytes()).await.expect("headers sent");
-    slow.write_all(first_half.as_bytes()).await.expect("half the body sent");
-
-    // Another upload while it is received: 503 with Retry-After, its body unread. (It is a
-    // malformed one, refused with 400 if it arrives before the slow one holds its permit, so
-    // that no attempt stores anything.)
-    let probe = || async {
-        let form = reqwest::multipart::Form::new().text("manifest", "{}");
-        let response = app
-            .http
-            .post(app.url("/v1/batches"))
-            .bearer_auth(OPERATOR)
-            .multipart(form)
-            .send()
-            .await
-            .expect("POST /v1/batches");
-        let retry_after = response.headers().get("retry-after").cloned();
-        let status = response.status().as_u16();
-        (status, retry_after, response.json::<Value>().await.unwrap_or(Value::Null))
-    };
-    let mut refused = None;
-    for _ in 0..200 {
-        let (status, retry_after, body) = probe().await;
-        if status == 503 {
-            refused = Some((retry_after, body));
-            break;
-        }
-        assert_eq!(status, 400, "{body}");
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
-    let (retry_after, body) = refused.expect("an upload beside one being received is refused");
+    // An upload whose body arrives slowly holds the one place; another upload meanwhile is a
+    // 503 with Retry-After, its body unread.
+    let address = app.base.trim_start_matches("http://").parse().expect("the server's address");
+    let slow = SlowUpload::start(address, OPERATOR, "mug", "mug.obj", &mug_obj()).await;
+    let (retry_after, body) = busy_answer(&app.base, OPERATOR).await;
     assert!(retry_after.is_some(), "503 carries Retry-After: {body}");
     assert_eq!(body["error"]["code"], "unavailable", "{body}");
     assert!(body["error"]["message"].as_str().is_some_and(|m| m.contains("upload")), "{body}");
 
     // The slow upload completes, and the next upload is served (a 400, not a 503).
-    slow.write_all(second_half.as_bytes()).await.expect("rest of the body sent");
-    let mut response = String::new();
-    slow.read_to_string(&mut response).await.expect("response read");
+    let response = slow.finish().await;
     assert!(response.starts_with("HTTP/1.1 201"), "{response}");
-    assert_eq!(probe().await.0, 400);
+    let (status, body) = app.upload(&json!({}), &[], Some(OPERATOR)).await;
+    assert_eq!(status, 400, "{body}");
     let after = app.stored_counts().await;
     assert_eq!(after[0], before[0] + 1, "only the slow upload stored a batch");
     app.finish().await;

@@ -7,7 +7,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use dexgrasp_e2e::{dexgrasp_binary, CoordinatorOptions, CoordinatorProcess, WorkerProcess, TOKEN};
+use dexgrasp_e2e::{
+    busy_answer, dexgrasp_binary, CoordinatorOptions, CoordinatorProcess, SlowUpload,
+    WorkerProcess, TOKEN,
+};
 use dexgrasp_store::testing::TestDatabase;
 use serde_json::Value;
 
@@ -181,47 +184,6 @@ async fn submit_uploads_object_folders_waits_and_refuses_a_broken_folder() {
     db.drop_database().await.expect("drop test database");
 }
 
-/// An upload of the example mug sent over a raw connection: its headers and half its body now,
-/// the rest when [`SlowUpload::finish`] is called; until then the server is receiving it.
-struct SlowUpload {
-    stream: tokio::net::TcpStream,
-    rest_of_body: Vec<u8>,
-}
-
-impl SlowUpload {
-    async fn start(address: std::net::SocketAddr) -> SlowUpload {
-        use tokio::io::AsyncWriteExt as _;
-        let boundary = "dexgrasp-slow-upload";
-        let mesh = std::fs::read_to_string(example("mug").join("mug.obj")).unwrap();
-        let manifest = r#"{"objects": [{"name": "mug", "mesh": "mug.obj"}]}"#;
-        let body = format!(
-            "--{boundary}\r\nContent-Disposition: form-data; name=\"manifest\"\r\n\r\n{manifest}\r\n\
-             --{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"mug.obj\"\r\n\
-             \r\n{mesh}\r\n--{boundary}--\r\n"
-        );
-        let head = format!(
-            "POST /v1/batches HTTP/1.1\r\nHost: {address}\r\nAuthorization: Bearer {OPERATOR}\r\n\
-             Content-Type: multipart/form-data; boundary={boundary}\r\nContent-Length: {}\r\n\
-             Connection: close\r\n\r\n",
-            body.len()
-        );
-        let mut stream = tokio::net::TcpStream::connect(address).await.expect("connect");
-        let (now, later) = body.as_bytes().split_at(body.len() / 2);
-        stream.write_all(head.as_bytes()).await.expect("headers sent");
-        stream.write_all(now).await.expect("half the body sent");
-        SlowUpload { stream, rest_of_body: later.to_vec() }
-    }
-
-    /// Sends the rest of the body and returns the response's status line.
-    async fn finish(mut self) -> String {
-        use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
-        self.stream.write_all(&self.rest_of_body).await.expect("rest of the body sent");
-        let mut response = String::new();
-        self.stream.read_to_string(&mut response).await.expect("response read");
-        response.lines().next().unwrap_or_default().to_owned()
-    }
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn submit_waits_out_a_server_busy_with_other_uploads() {
     let db = TestDatabase::create(4).await.expect("fresh test database");
@@ -232,28 +194,13 @@ async fn submit_waits_out_a_server_busy_with_other_uploads() {
     let rest = format!("http://{}", coordinator.rest);
     // The coordinator receives two uploads at once (`RestConfig::max_concurrent_uploads`): hold
     // both places with uploads that are slow to arrive, until a third is refused with 503.
-    let slow =
-        [SlowUpload::start(coordinator.rest).await, SlowUpload::start(coordinator.rest).await];
-    let client = reqwest::Client::new();
-    let mut busy = false;
-    for _ in 0..200 {
-        let form = reqwest::multipart::Form::new().text("manifest", "{}");
-        let response = client
-            .post(format!("{rest}/v1/batches"))
-            .bearer_auth(OPERATOR)
-            .multipart(form)
-            .send()
-            .await
-            .expect("POST /v1/batches");
-        if response.status() == 503 {
-            busy = true;
-            break;
-        }
-        // Before both slow uploads hold their places the probe is served: a malformed upload.
-        assert_eq!(response.status(), 400);
-        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
-    }
-    assert!(busy, "a third upload is refused while two are being received");
+    let mesh = std::fs::read_to_string(example("mug").join("mug.obj")).unwrap();
+    let address = coordinator.rest;
+    let slow = [
+        SlowUpload::start(address, OPERATOR, "mug", "mug.obj", &mesh).await,
+        SlowUpload::start(address, OPERATOR, "mug", "mug.obj", &mesh).await,
+    ];
+    busy_answer(&rest, OPERATOR).await;
 
     // `dexgrasp submit` now meets a 503, waits its Retry-After and sends again; one slow upload
     // finishes meanwhile, so a later attempt is received.
