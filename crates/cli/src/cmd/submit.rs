@@ -98,7 +98,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for (name, path) in &upload.files {
         let bytes =
             std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        files.push((name.clone(), bytes));
+        files.push((name.clone(), with_gltf_buffers_embedded(path, bytes)?));
     }
     let form = || -> anyhow::Result<reqwest::blocking::multipart::Form> {
         let mut form = reqwest::blocking::multipart::Form::new().part(
@@ -314,6 +314,45 @@ fn add_file(
     Ok(name)
 }
 
+/// A `.gltf` file with its buffers in files (the usual `.gltf` + `.bin`) becomes one with them
+/// embedded as `data:` URIs: the server reads nothing but the uploaded file (`docs/api.md`).
+/// Any other file, or a `.gltf` that is not JSON (the server reports it), is returned as it is.
+/// Buffer URIs are relative to the `.gltf` (percent-encoded, as glTF writes them); a `file://`
+/// URI names a local path.
+fn with_gltf_buffers_embedded(path: &Path, bytes: Vec<u8>) -> anyhow::Result<Vec<u8>> {
+    use base64::Engine as _;
+    if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("gltf")) {
+        return Ok(bytes);
+    }
+    let Ok(mut document) = serde_json::from_slice::<Value>(&bytes) else { return Ok(bytes) };
+    let Some(buffers) = document.get_mut("buffers").and_then(Value::as_array_mut) else {
+        return Ok(bytes);
+    };
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let mut embedded = false;
+    for (i, buffer) in buffers.iter_mut().enumerate() {
+        let Some(uri) = buffer.get("uri").and_then(Value::as_str) else { continue };
+        if uri.starts_with("data:") {
+            continue;
+        }
+        let decoded =
+            percent_encoding::percent_decode_str(uri.strip_prefix("file://").unwrap_or(uri))
+                .decode_utf8()
+                .with_context(|| format!("{}: buffer {i}'s URI is not UTF-8", path.display()))?;
+        let file = folder.join(&*decoded);
+        let data = std::fs::read(&file).with_context(|| {
+            format!("{}: cannot read buffer {i} ({})", path.display(), file.display())
+        })?;
+        let encoded = base64::engine::general_purpose::STANDARD.encode(data);
+        buffer["uri"] = json!(format!("data:application/octet-stream;base64,{encoded}"));
+        embedded = true;
+    }
+    if !embedded {
+        return Ok(bytes);
+    }
+    Ok(serde_json::to_vec(&document)?)
+}
+
 /// An object name as a single safe path component.
 fn sanitize(name: &str) -> String {
     let cleaned: String = name
@@ -453,6 +492,40 @@ mod tests {
 
     fn examples() -> PathBuf {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/objects")
+    }
+
+    #[test]
+    fn a_gltf_travels_with_its_buffer_files_embedded() {
+        let dir = tempfile::tempdir().unwrap();
+        let positions: [f32; 9] = [0., 0., 0., 1., 0., 0., 0., 1., 0.];
+        let bin: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
+        std::fs::write(dir.path().join("tri angle.bin"), &bin).unwrap();
+        let gltf = json!({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}],
+            "nodes": [{"name": "tri", "mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                           "min": [0, 0, 0], "max": [1, 1, 0]}],
+            "bufferViews": [{"buffer": 0, "byteLength": 36}],
+            "buffers": [{"byteLength": 36, "uri": "tri%20angle.bin"}]});
+        let path = dir.path().join("tri.gltf");
+        std::fs::write(&path, gltf.to_string()).unwrap();
+        let mesh_only = dexgrasp_mesh::LoadOptions { mesh_only: true, ..Default::default() };
+        assert!(dexgrasp_mesh::load_object(&path, &mesh_only).is_err(), "as it is, refused");
+
+        // What submit uploads loads where nothing but the file is read, as the local file does.
+        let sent = with_gltf_buffers_embedded(&path, std::fs::read(&path).unwrap()).unwrap();
+        let uploaded = dir.path().join("uploaded").join("mesh.gltf");
+        std::fs::create_dir_all(uploaded.parent().unwrap()).unwrap();
+        std::fs::write(&uploaded, &sent).unwrap();
+        let local = dexgrasp_mesh::load_object(&path, &Default::default()).unwrap();
+        assert_eq!(dexgrasp_mesh::load_object(&uploaded, &mesh_only).unwrap().mesh, local.mesh);
+
+        // Other files are sent as they are; a missing buffer file is named.
+        let obj = b"v 0 0 0\n".to_vec();
+        assert_eq!(with_gltf_buffers_embedded(Path::new("a.obj"), obj.clone()).unwrap(), obj);
+        std::fs::remove_file(dir.path().join("tri angle.bin")).unwrap();
+        let err = with_gltf_buffers_embedded(&path, std::fs::read(&path).unwrap()).unwrap_err();
+        assert!(format!("{err:#}").contains("tri angle.bin"), "{err:#}");
     }
 
     #[test]

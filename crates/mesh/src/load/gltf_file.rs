@@ -31,7 +31,8 @@ pub(crate) fn parse(
         gltf::import_buffers(&gltf.document, base, gltf.blob.clone()).map_err(|e| match e {
             gltf::Error::ExternalReferenceInSliceImport => {
                 err("a buffer refers to a file outside the glTF, which is not read here (hint: \
-                 upload a GLB, or a glTF with its buffers embedded as data: URIs)"
+                 upload a GLB, or a glTF with its buffers embedded as data: URIs, as `dexgrasp \
+                 submit` sends them)"
                     .into())
             }
             e => err(format!("cannot read buffers: {e}")),
