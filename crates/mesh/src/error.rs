@@ -37,6 +37,22 @@ pub enum MeshError {
         /// The folder.
         path: PathBuf,
     },
+    /// The path is not a regular file (a device, a pipe, a socket).
+    #[error("{path}: is not a regular file (hint: pass a mesh file, an object manifest or an object folder)")]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The file is larger than the loader reads ([`crate::MAX_FILE_BYTES`]).
+    #[error("{path}: the file has {bytes} bytes, more than the {limit} the loader reads (hint: decimate the mesh or store it in a binary format)")]
+    FileTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size, bytes.
+        bytes: u64,
+        /// The limit, bytes.
+        limit: u64,
+    },
     /// The file is empty.
     #[error("{path}: the file is empty (hint: re-export the mesh; a zero-byte file usually means an interrupted copy)")]
     EmptyFile {

@@ -37,7 +37,7 @@ pub mod winding;
 pub use error::MeshError;
 pub use load::{
     load_object, object_manifest_in, Format, LoadOptions, LoadedObject, Manifest, PartSource,
-    OBJECT_MANIFESTS, SINGLE_PART_NAME,
+    MAX_FILE_BYTES, OBJECT_MANIFESTS, SINGLE_PART_NAME,
 };
 pub use prepare::{
     normalisation, prepare, PrepareConfig, MAX_DIAGONAL, MAX_SAMPLES_PER_PART, MAX_SDF_NODES,

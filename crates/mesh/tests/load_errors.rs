@@ -416,6 +416,31 @@ fn an_object_folder_loads_as_its_manifest_and_a_folder_without_one_is_refused() 
 }
 
 #[test]
+fn only_regular_files_of_a_bounded_size_are_read() {
+    // A device would be read without end.
+    let err = load(Path::new("/dev/zero")).unwrap_err();
+    assert!(matches!(err, MeshError::NotAFile { .. }), "{err}");
+    // A file over the size limit is refused by its size (a sparse file: nothing is written).
+    let dir = tempfile::tempdir().unwrap();
+    let huge = std::fs::File::create(dir.path().join("huge.obj")).unwrap();
+    huge.set_len(dexgrasp_mesh::MAX_FILE_BYTES + 1).unwrap();
+    let err = load(&dir.path().join("huge.obj")).unwrap_err();
+    assert!(
+        matches!(err, MeshError::FileTooLarge { bytes, .. } if bytes == dexgrasp_mesh::MAX_FILE_BYTES + 1),
+        "{err}"
+    );
+    // A labels path that is a folder is named as not a file.
+    let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
+    let opts = LoadOptions {
+        labels: Some(dir.path().to_path_buf()),
+        part_names: Some(dir.path().to_path_buf()),
+        ..LoadOptions::default()
+    };
+    let err = load_object(&mesh, &opts).unwrap_err();
+    assert!(matches!(err, MeshError::NotAFile { .. }), "{err}");
+}
+
+#[test]
 fn a_read_error_names_its_cause_once() {
     // A path through a regular file fails with an I/O error other than "not found".
     let dir = tempfile::tempdir().unwrap();

@@ -208,6 +208,11 @@ impl Soup {
     }
 }
 
+/// Largest file the loader reads, bytes (4 GiB): far above any mesh within the default vertex
+/// and face limits (2 000 000 faces are ~100 MB of binary STL or ~150 MB of OBJ text), it keeps
+/// a stray path from being read into memory whole.
+pub const MAX_FILE_BYTES: u64 = 4 << 30;
+
 /// Name of the single part of a mesh that has no part structure.
 pub const SINGLE_PART_NAME: &str = "body";
 
@@ -330,14 +335,28 @@ fn parse_mesh(
 }
 
 /// Reads a whole file, mapping "missing" and "empty" to their own errors.
+/// Only regular files of at most [`MAX_FILE_BYTES`] are read: a device, pipe or socket (say
+/// `/dev/zero`) could be read without end.
 pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, MeshError> {
-    let bytes = std::fs::read(path).map_err(|source| {
+    let io = |source: std::io::Error| {
         if source.kind() == std::io::ErrorKind::NotFound {
             MeshError::NotFound { path: path.to_path_buf() }
         } else {
             MeshError::Io { path: path.to_path_buf(), error: source }
         }
-    })?;
+    };
+    let metadata = std::fs::metadata(path).map_err(io)?;
+    if !metadata.is_file() {
+        return Err(MeshError::NotAFile { path: path.to_path_buf() });
+    }
+    if metadata.len() > MAX_FILE_BYTES {
+        return Err(MeshError::FileTooLarge {
+            path: path.to_path_buf(),
+            bytes: metadata.len(),
+            limit: MAX_FILE_BYTES,
+        });
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
     if bytes.is_empty() {
         return Err(MeshError::EmptyFile { path: path.to_path_buf() });
     }
