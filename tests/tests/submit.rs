@@ -207,16 +207,41 @@ async fn submit_waits_out_a_server_busy_with_other_uploads() {
     let folder = tempfile::tempdir().unwrap();
     copy_example("hammer", &folder.path().join("hammer"), None);
     let path = folder.path().join("hammer");
-    let submit = {
-        let rest = rest.clone();
-        std::thread::spawn(move || dexgrasp(&rest, &["submit", path.to_str().unwrap()]))
-    };
-    tokio::time::sleep(std::time::Duration::from_millis(1500)).await;
+    let mut child = Command::new(dexgrasp_binary())
+        .args(["submit", path.to_str().unwrap(), "--server", &rest, "--token", OPERATOR])
+        .env("DEXGRASP_LOG", "warn")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("dexgrasp runs");
+    // Its stderr is read as it comes: the slow upload finishes once submit says it is waiting.
+    let (waiting_tx, waiting_rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().expect("stderr");
+    let reader = std::thread::spawn(move || {
+        use std::io::BufRead as _;
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("retrying") {
+                let _ = waiting_tx.send(());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let waited = tokio::task::spawn_blocking(move || {
+        waiting_rx.recv_timeout(std::time::Duration::from_secs(60))
+    })
+    .await
+    .unwrap();
     let [first, second] = slow;
     assert!(first.finish().await.starts_with("HTTP/1.1 201"));
-    let submitted =
-        tokio::task::spawn_blocking(move || submit.join().expect("submit thread")).await.unwrap();
-    let stderr = text(&submitted.stderr);
+    let (submitted, stderr) = tokio::task::spawn_blocking(move || {
+        (child.wait_with_output().expect("submit finishes"), reader.join().expect("stderr"))
+    })
+    .await
+    .unwrap();
+    assert!(waited.is_ok(), "submit says it waits for the busy server: {stderr}");
     assert!(submitted.status.success(), "{stderr}");
     assert!(stderr.contains("the server is busy (503); retrying in 5 s"), "{stderr}");
     let id = text(&submitted.stdout).trim().to_owned();

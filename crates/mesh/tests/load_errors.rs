@@ -18,6 +18,11 @@ fn load(path: &Path) -> Result<dexgrasp_mesh::LoadedObject, MeshError> {
     load_object(path, &LoadOptions::default())
 }
 
+/// Load options that take the parts from SAMesh labels and names files.
+fn with_labels(labels: PathBuf, names: PathBuf) -> LoadOptions {
+    LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() }
+}
+
 #[test]
 fn tetra_groups_become_parts() {
     let dir = tempfile::tempdir().unwrap();
@@ -260,8 +265,7 @@ fn samesh_labels_applied() {
     let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
     let labels = write(dir.path(), "l.json", labels_json(&[7, 3, 3, 7]).as_bytes());
     let names = write(dir.path(), "n.json", br#"{"3": "side", "7": "other"}"#);
-    let opts =
-        LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() };
+    let opts = with_labels(labels, names);
     let obj = load_object(&mesh, &opts).unwrap();
     // Parts in ascending label order.
     assert_eq!(obj.mesh.part_names, vec!["side", "other"]);
@@ -275,12 +279,7 @@ fn labels_are_read_entry_by_entry_as_a_json_map_and_stop_at_the_first_bad_one() 
     let names = write(dir.path(), "n.json", br#"{"3": "side", "7": "other"}"#);
     let load_with = |labels: &str, names: &Path| {
         let labels = write(dir.path(), "l.json", labels.as_bytes());
-        let opts = LoadOptions {
-            labels: Some(labels),
-            part_names: Some(names.to_path_buf()),
-            ..LoadOptions::default()
-        };
-        load_object(&mesh, &opts)
+        load_object(&mesh, &with_labels(labels, names.to_path_buf()))
     };
     // A face given twice counts once and keeps its last label, as a JSON map would.
     let obj = load_with(r#"{"0": 3, "1": 3, "2": 3, "3": 7, "0": 7}"#, &names).unwrap();
@@ -306,8 +305,7 @@ fn label_count_mismatch() {
     let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
     let labels = write(dir.path(), "l.json", labels_json(&[3, 3, 3]).as_bytes());
     let names = write(dir.path(), "n.json", br#"{"3": "all"}"#);
-    let opts =
-        LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() };
+    let opts = with_labels(labels, names);
     let err = load_object(&mesh, &opts).unwrap_err();
     assert!(matches!(err, MeshError::LabelCountMismatch { labels: 3, faces: 4 }), "{err}");
 }
@@ -318,8 +316,7 @@ fn named_label_without_faces_is_an_empty_part() {
     let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
     let labels = write(dir.path(), "l.json", labels_json(&[3, 3, 3, 3]).as_bytes());
     let names = write(dir.path(), "n.json", br#"{"3": "all", "4": "ghost"}"#);
-    let opts =
-        LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() };
+    let opts = with_labels(labels, names);
     let err = load_object(&mesh, &opts).unwrap_err();
     assert!(matches!(err, MeshError::EmptyPart { ref name } if name == "ghost"), "{err}");
 }
@@ -336,8 +333,7 @@ fn labels_for_another_face_order_are_refused() {
     labels.insert_str(1, &format!("\"face_order_sha256\": \"{checksum}\", "));
     let labels = write(dir.path(), "l.json", labels.as_bytes());
     let names = write(dir.path(), "n.json", br#"{"3": "all"}"#);
-    let opts =
-        LoadOptions { labels: Some(labels), part_names: Some(names), ..LoadOptions::default() };
+    let opts = with_labels(labels, names);
     assert!(load_object(&mesh, &opts).is_ok());
     let err = load_object(&other, &opts).unwrap_err();
     assert!(matches!(err, MeshError::LabelChecksumMismatch { .. }), "{err}");
@@ -431,11 +427,7 @@ fn only_regular_files_of_a_bounded_size_are_read() {
     );
     // A labels path that is a folder is named as not a file.
     let mesh = write(dir.path(), "t.obj", TETRA.as_bytes());
-    let opts = LoadOptions {
-        labels: Some(dir.path().to_path_buf()),
-        part_names: Some(dir.path().to_path_buf()),
-        ..LoadOptions::default()
-    };
+    let opts = with_labels(dir.path().to_path_buf(), dir.path().to_path_buf());
     let err = load_object(&mesh, &opts).unwrap_err();
     assert!(matches!(err, MeshError::NotAFile { .. }), "{err}");
 }

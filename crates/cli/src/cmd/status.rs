@@ -59,10 +59,18 @@ pub fn send(
     request: reqwest::blocking::RequestBuilder,
     what: &str,
 ) -> anyhow::Result<reqwest::blocking::Response> {
-    let response = request.send().with_context(|| {
+    check_response(send_unchecked(request, what)?, what)
+}
+
+/// Sends `request`, whatever the status of the answer (an error only when the server cannot be
+/// reached).
+pub fn send_unchecked(
+    request: reqwest::blocking::RequestBuilder,
+    what: &str,
+) -> anyhow::Result<reqwest::blocking::Response> {
+    request.send().with_context(|| {
         format!("{what}: cannot reach the server (hint: check --server / DEXGRASP_SERVER)")
-    })?;
-    check_response(response, what)
+    })
 }
 
 /// `response` if its status is a success, else an error naming `what` with the API error's

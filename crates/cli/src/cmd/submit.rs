@@ -26,7 +26,7 @@ use dexgrasp_mesh::{object_manifest_in, OBJECT_MANIFESTS};
 use serde_json::{json, Map, Value};
 
 use super::status::{
-    check_response, fetch_batch, is_terminal, job_progress, summarize, ServerArgs,
+    check_response, fetch_batch, is_terminal, job_progress, send_unchecked, summarize, ServerArgs,
 };
 
 /// Times `submit` sends an upload again that the server refused as busy (503).
@@ -120,9 +120,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let response = loop {
         let request =
             args.server.authorize(client.post(args.server.url("/v1/batches")).multipart(form()?));
-        let response = request.send().with_context(|| {
-            "submit: cannot reach the server (hint: check --server / DEXGRASP_SERVER)"
-        })?;
+        let response = send_unchecked(request, "submit")?;
         if response.status() != reqwest::StatusCode::SERVICE_UNAVAILABLE
             || retries == SUBMIT_RETRIES
         {

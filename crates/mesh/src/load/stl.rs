@@ -23,8 +23,6 @@ pub(crate) fn parse(path: &Path, bytes: &[u8], mut soup: Soup) -> Result<Soup, M
         message: e.to_string(),
     })?;
     let g = soup.group(SINGLE_PART_NAME)?;
-    soup.limits.check_vertices(mesh.vertices.len())?;
-    soup.limits.check_faces(mesh.faces.len())?;
     for v in &mesh.vertices {
         soup.push_vertex(Point3::new(f64::from(v.0[0]), f64::from(v.0[1]), f64::from(v.0[2])))?;
     }
