@@ -541,6 +541,11 @@ async fn uploads_beyond_the_concurrent_limit_are_refused_before_their_body_is_re
     assert!(retry_after.is_some(), "503 carries Retry-After: {body}");
     assert_eq!(body["error"]["code"], "unavailable", "{body}");
     assert!(body["error"]["message"].as_str().is_some_and(|m| m.contains("upload")), "{body}");
+    // Also when the refused upload is large: its 503 comes while it is still being sent.
+    let manifest = json!({"objects": [{"name": "mug", "mesh": "mug.obj"}]});
+    let large = [("mug.obj", mug_obj().into_bytes()), ("padding.obj", vec![b'#'; 16 << 20])];
+    let (status, body) = app.upload(&manifest, &large, Some(OPERATOR)).await;
+    assert_eq!(status, 503, "{body}");
 
     // The slow upload completes, and the next upload is served (a 400, not a 503).
     let response = slow.finish().await;
@@ -568,6 +573,11 @@ async fn missing_or_wrong_token_is_401_and_stores_nothing() {
         assert_eq!(got, status, "{token:?}: {body}");
         assert!(body["error"]["code"].is_string());
     }
+    // Refused before its body is read, a large upload still gets its answer: the server reads
+    // on (and discards) instead of closing while the client is sending.
+    let padding = ("padding.obj", vec![b'#'; 16 << 20]);
+    let (got, body) = app.upload(&manifest, &[files[0].clone(), padding], Some("wrong")).await;
+    assert_eq!(got, 401, "{body}");
     assert_eq!(app.stored_counts().await, before, "nothing stored");
     // Gated reads: no token → 401; the read token or the operator token → 200.
     let (status, _) = app.get("/v1/batches").await;
@@ -693,8 +703,8 @@ async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
         assert!(error.starts_with(field) && error.contains("NUL"), "{manifest}: {error}");
     }
 
-    // Oversize body: 413.
-    let big = vec![b'#'; 200 * 1024];
+    // Oversize body: 413, answered from the declared size while most of the body is unsent.
+    let big = vec![b'#'; 16 << 20];
     let (status, body) = app
         .upload(
             &json!({"objects": [{"name": "m", "mesh": "big.obj"}]}),

@@ -19,6 +19,7 @@ pub mod error;
 pub mod export;
 pub mod grasps;
 pub mod health;
+pub mod linger;
 pub mod metrics;
 pub mod objects;
 pub mod openapi;
@@ -76,7 +77,11 @@ pub fn router_with(ctx: ApiContext) -> Router {
         .route("/openapi.json", get(openapi::serve))
         .fallback(not_found)
         .layer(DefaultBodyLimit::max(limit))
-        .route_layer(axum::middleware::from_fn_with_state(ctx.clone(), metrics::guard));
+        .route_layer(axum::middleware::from_fn_with_state(ctx.clone(), metrics::guard))
+        // Outermost, so that every early answer (the concurrency guard's 503 too) lingers.
+        .layer(axum::middleware::map_request(move |request: axum::extract::Request| async move {
+            linger::lingering(request, upload_limit as u64)
+        }));
     // Probes and metrics stay outside the concurrency limit: an overloaded coordinator must still
     // answer its liveness probe.
     let probes = Router::new()

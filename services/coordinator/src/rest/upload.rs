@@ -13,7 +13,8 @@
 //! batch, its artifacts, objects, parts and one `prepare_object` job per object are created in
 //! one store transaction (201). Order of checks: token (401/403, body unread) → declared size
 //! (413) → multipart and manifest (400; a body over the limit while reading is 413) → objects
-//! (422).
+//! (422). A refusal sent before the body is read leaves the rest of the body to
+//! [`super::linger`], so the client gets to read it.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path as FsPath};
