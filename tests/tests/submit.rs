@@ -32,6 +32,18 @@ fn copy_example(name: &str, dest: &Path, manifest: Option<&str>) {
     }
 }
 
+/// Appends comment lines to an OBJ file until it holds at least `bytes`: an upload that large is
+/// still being sent when the server answers before reading it (a 401, 413 or 503).
+fn pad_obj(path: &Path, bytes: usize) {
+    let mut obj = std::fs::read_to_string(path).unwrap();
+    let line = "# padding that the server answers before it reads\n";
+    obj.reserve(bytes);
+    while obj.len() < bytes {
+        obj.push_str(line);
+    }
+    std::fs::write(path, obj).unwrap();
+}
+
 /// Runs `dexgrasp ARGS --server URL --token OPERATOR`.
 fn dexgrasp(rest: &str, args: &[&str]) -> Output {
     Command::new(dexgrasp_binary())
@@ -207,6 +219,8 @@ async fn submit_waits_out_a_server_busy_with_other_uploads() {
     let folder = tempfile::tempdir().unwrap();
     copy_example("hammer", &folder.path().join("hammer"), None);
     let path = folder.path().join("hammer");
+    // Large enough that the 503 arrives while the upload is still being sent.
+    pad_obj(&path.join("hammer.obj"), 8 << 20);
     let mut child = Command::new(dexgrasp_binary())
         .args(["submit", path.to_str().unwrap(), "--server", &rest, "--token", OPERATOR])
         .env("DEXGRASP_LOG", "warn")
@@ -250,6 +264,36 @@ async fn submit_waits_out_a_server_busy_with_other_uploads() {
     assert!(second.finish().await.starts_with("HTTP/1.1 201"));
     let batches = get(&rest, "/v1/batches").await;
     assert_eq!(batches["items"].as_array().unwrap().len(), 3, "{batches}");
+
+    drop(coordinator);
+    db.drop_database().await.expect("drop test database");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn submit_reports_a_refusal_that_arrives_before_the_upload_is_sent() {
+    let db = TestDatabase::create(4).await.expect("fresh test database");
+    let coordinator = CoordinatorProcess::spawn(
+        db.url(),
+        &CoordinatorOptions { operator_token: Some(OPERATOR.into()), ..Default::default() },
+    );
+    let rest = format!("http://{}", coordinator.rest);
+    let folder = tempfile::tempdir().unwrap();
+    let path = folder.path().join("hammer");
+    copy_example("hammer", &path, None);
+    // The server checks the token before it reads the body, so its 401 comes while most of this
+    // upload is still unsent: submit must show that answer, not a broken connection.
+    pad_obj(&path.join("hammer.obj"), 16 << 20);
+    let refused = Command::new(dexgrasp_binary())
+        .args(["submit", path.to_str().unwrap(), "--server", &rest, "--token", "not-the-token"])
+        .env("DEXGRASP_LOG", "warn")
+        .output()
+        .expect("dexgrasp runs");
+    let stderr = text(&refused.stderr);
+    assert!(!refused.status.success(), "{stderr}");
+    assert!(stderr.contains("server answered 401"), "{stderr}");
+    assert!(stderr.contains("--token"), "the hint names the token: {stderr}");
+    let batches = get(&rest, "/v1/batches").await;
+    assert_eq!(batches["items"].as_array().unwrap().len(), 0, "{batches}");
 
     drop(coordinator);
     db.drop_database().await.expect("drop test database");

@@ -34,6 +34,30 @@ const SUBMIT_RETRIES: u32 = 30;
 /// Wait before sending again when a 503 has no `Retry-After`, seconds.
 const SUBMIT_RETRY_SECS: u64 = 5;
 
+/// The upload as one `multipart/form-data` body: the manifest (JSON), then each file under its
+/// upload name; and its content type.
+///
+/// The body is handed to the HTTP client whole rather than streamed (as `.multipart(form)`
+/// would): the server answers some uploads before reading them (a wrong token, a declared size
+/// over its limit, a 503 while busy), and a client streaming its body then fails with
+/// "receiver is gone" instead of returning that answer. Every file is in memory already.
+fn multipart_body(
+    manifest: String,
+    files: Vec<(String, Vec<u8>)>,
+) -> anyhow::Result<(String, Vec<u8>)> {
+    use reqwest::blocking::multipart::{Form, Part};
+    use std::io::Read as _;
+
+    let mut form = Form::new().part("manifest", Part::text(manifest).mime_str("application/json")?);
+    for (name, bytes) in files {
+        form = form.part("file", Part::bytes(bytes).file_name(name));
+    }
+    let content_type = format!("multipart/form-data; boundary={}", form.boundary());
+    let mut body = Vec::new();
+    form.into_reader().read_to_end(&mut body).context("cannot build the upload")?;
+    Ok((content_type, body))
+}
+
 /// The whole seconds of a response's `Retry-After` header, if it has one.
 fn retry_after(response: &reqwest::blocking::Response) -> Option<u64> {
     response.headers().get(reqwest::header::RETRY_AFTER)?.to_str().ok()?.trim().parse().ok()
@@ -100,26 +124,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
         files.push((name.clone(), with_gltf_buffers_embedded(path, bytes)?));
     }
-    let form = || -> anyhow::Result<reqwest::blocking::multipart::Form> {
-        let mut form = reqwest::blocking::multipart::Form::new().part(
-            "manifest",
-            reqwest::blocking::multipart::Part::text(manifest.clone())
-                .mime_str("application/json")?,
-        );
-        for (name, bytes) in &files {
-            let part = reqwest::blocking::multipart::Part::bytes(bytes.clone());
-            form = form.part("file", part.file_name(name.clone()));
-        }
-        Ok(form)
-    };
+    let (content_type, body) = multipart_body(manifest, files)?;
 
     let client = args.server.client(true)?;
     // A busy server (503, e.g. other uploads being received) stored nothing: the upload is sent
     // again after its Retry-After, a bounded number of times.
     let mut retries = 0;
     let response = loop {
-        let request =
-            args.server.authorize(client.post(args.server.url("/v1/batches")).multipart(form()?));
+        let request = client
+            .post(args.server.url("/v1/batches"))
+            .header(reqwest::header::CONTENT_TYPE, &content_type)
+            .body(body.clone());
+        let request = args.server.authorize(request);
         let response = send_unchecked(request, "submit")?;
         if response.status() != reqwest::StatusCode::SERVICE_UNAVAILABLE
             || retries == SUBMIT_RETRIES
