@@ -55,12 +55,43 @@ fn bottle_obj() -> String {
     format!("{v}g body\n{f}")
 }
 
+/// A UV sphere of radius 5 cm as OBJ text, one group: `rings` rings of `segments` vertices
+/// between the poles, quads split in two and fans at the poles.
+fn sphere_obj(rings: usize, segments: usize) -> String {
+    use std::f64::consts::PI;
+    let mut out = String::from("g ball\n");
+    for i in 1..rings {
+        let theta = PI * i as f64 / rings as f64;
+        for j in 0..segments {
+            let phi = 2.0 * PI * j as f64 / segments as f64;
+            let (x, y, z) = (theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
+            out.push_str(&format!("v {:.6} {:.6} {:.6}\n", 0.05 * x, 0.05 * y, 0.05 * z));
+        }
+    }
+    let (top, bottom) = ((rings - 1) * segments + 1, (rings - 1) * segments + 2);
+    out.push_str("v 0 0 0.05\nv 0 0 -0.05\n");
+    let at = |i: usize, j: usize| (i - 1) * segments + j % segments + 1;
+    for j in 0..segments {
+        out.push_str(&format!("f {top} {} {}\n", at(1, j + 1), at(1, j)));
+        out.push_str(&format!("f {bottom} {} {}\n", at(rings - 1, j), at(rings - 1, j + 1)));
+    }
+    for i in 1..rings - 1 {
+        for j in 0..segments {
+            let (a, b, c, d) = (at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
+            out.push_str(&format!("f {a} {b} {c}\nf {a} {c} {d}\n"));
+        }
+    }
+    out
+}
+
 struct App {
     db: TestDatabase,
     base: String,
     http: reqwest::Client,
     store: Arc<PgStore>,
     server: tokio::task::JoinHandle<()>,
+    /// The served context: its semaphores can be held to fill the server's places.
+    ctx: ApiContext,
 }
 
 impl App {
@@ -78,11 +109,11 @@ impl App {
         );
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
         let base = format!("http://{}", listener.local_addr().expect("addr"));
-        let router = router_with(ctx);
+        let router = router_with(ctx.clone());
         let server = tokio::spawn(async move {
             axum::serve(nodelay(listener), router).await.expect("serve");
         });
-        App { db, base, http: reqwest::Client::new(), store, server }
+        App { db, base, http: reqwest::Client::new(), store, server, ctx }
     }
 
     async fn standard() -> App {
@@ -819,6 +850,88 @@ async fn batch_progress_objects_mesh_cancel_and_requeue() {
     let (status, listing) = app.get("/v1/batches?limit=1").await;
     assert_eq!(status, 200);
     assert_eq!(listing["items"].as_array().unwrap().len(), 1);
+    app.finish().await;
+}
+
+#[tokio::test]
+async fn mesh_downloads_wait_for_a_conversion_place_within_the_request_timeout() {
+    let app = App::spawn(RestConfig {
+        operator_token: Some(OPERATOR.into()),
+        max_concurrent_mesh_conversions: 1,
+        request_timeout: Duration::from_secs(1),
+        ..RestConfig::default()
+    })
+    .await;
+    let batch = app.upload_two_objects("downloads").await;
+    let id = batch["id"].as_str().unwrap();
+    let (_, objects) = app.get(&format!("/v1/objects?batch={id}&category=mug")).await;
+    let mug = objects["items"][0]["id"].as_str().unwrap().to_owned();
+    let path = format!("/v1/objects/{mug}/mesh");
+    // The one place is taken: a download waits for it, and past the request timeout it is a 503
+    // with Retry-After, nothing converted.
+    let taken = app.ctx.mesh_conversions.clone().acquire_owned().await.unwrap();
+    let response = app.http.get(app.url(&path)).send().await.unwrap();
+    assert_eq!(response.status(), 503);
+    assert!(response.headers().contains_key("retry-after"));
+    // A download waiting when the place comes free is served.
+    let waiting = tokio::spawn({
+        let (http, url) = (app.http.clone(), app.url(&path));
+        async move { http.get(url).send().await.unwrap() }
+    });
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    assert!(!waiting.is_finished(), "the download waits while the place is taken");
+    drop(taken);
+    let response = waiting.await.unwrap();
+    assert_eq!(response.status(), 200);
+    let obj = response.text().await.unwrap();
+    assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 24, "{obj}");
+    app.finish().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_slow_reader_keeps_its_download_place_until_it_has_the_mesh_or_goes() {
+    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
+    let app = App::spawn(RestConfig {
+        operator_token: Some(OPERATOR.into()),
+        max_concurrent_mesh_conversions: 1,
+        request_timeout: Duration::from_secs(3),
+        ..RestConfig::default()
+    })
+    .await;
+    // 320 000 faces: the normalised OBJ is about 14 MB, far more than the slow reader's socket
+    // and the server's send buffer hold.
+    let manifest = json!({"objects": [{"name": "ball", "mesh": "ball.obj", "category": "ball"}]});
+    let (status, batch) = app
+        .upload(&manifest, &[("ball.obj", sphere_obj(400, 400).into_bytes())], Some(OPERATOR))
+        .await;
+    assert_eq!(status, 201, "{batch}");
+    let ball = batch["objects"][0]["id"].as_str().unwrap().to_owned();
+    let path = format!("/v1/objects/{ball}/mesh");
+
+    // A client that reads the head of its download, then nothing more.
+    let socket = tokio::net::TcpSocket::new_v4().unwrap();
+    socket.set_recv_buffer_size(4096).unwrap();
+    let address = app.base.trim_start_matches("http://").parse().unwrap();
+    let mut slow = socket.connect(address).await.unwrap();
+    slow.write_all(format!("GET {path} HTTP/1.1\r\nhost: dexgrasp\r\n\r\n").as_bytes())
+        .await
+        .unwrap();
+    let mut head = vec![0u8; 1024];
+    let n = slow.read(&mut head).await.unwrap();
+    assert!(head[..n].starts_with(b"HTTP/1.1 200"), "{}", String::from_utf8_lossy(&head[..n]));
+
+    // Its text is not sent yet, so it keeps the one place: another download waits past the
+    // request timeout.
+    let (status, body) = app.get(&path).await;
+    assert_eq!(status, 503, "{body}");
+    // Once it goes away its place is free.
+    drop(slow);
+    let response = app.http.get(app.url(&path)).send().await.unwrap();
+    assert_eq!(response.status(), 200);
+    let length: usize = response.headers()["content-length"].to_str().unwrap().parse().unwrap();
+    let obj = response.text().await.unwrap();
+    assert_eq!(obj.len(), length);
+    assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 2 * 400 * 399);
     app.finish().await;
 }
 

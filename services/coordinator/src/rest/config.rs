@@ -26,6 +26,13 @@ pub struct RestConfig {
     /// parsing its meshes takes, so this bounds the coordinator's memory for uploads at about
     /// this many times that.
     pub max_concurrent_uploads: usize,
+    /// Object meshes converted for download (`GET /v1/objects/{id}/mesh`) at once; further
+    /// downloads wait their turn within `request_timeout`. A conversion parses the stored mesh
+    /// (seconds and hundreds of MB for one of the loader's largest), so this bounds the CPU and
+    /// memory downloads can take. A download keeps its place until its text is sent or its
+    /// client goes; a conversion outlives a request that timed out and keeps its place until it
+    /// ends.
+    pub max_concurrent_mesh_conversions: usize,
     /// Grasps fetched per database round trip while exporting.
     pub export_chunk: u32,
 }
@@ -41,6 +48,7 @@ impl Default for RestConfig {
             request_timeout: Duration::from_secs(60),
             max_concurrent_requests: 256,
             max_concurrent_uploads: 2,
+            max_concurrent_mesh_conversions: 2,
             export_chunk: 2_000,
         }
     }
@@ -58,6 +66,7 @@ impl std::fmt::Debug for RestConfig {
             .field("request_timeout", &self.request_timeout)
             .field("max_concurrent_requests", &self.max_concurrent_requests)
             .field("max_concurrent_uploads", &self.max_concurrent_uploads)
+            .field("max_concurrent_mesh_conversions", &self.max_concurrent_mesh_conversions)
             .field("export_chunk", &self.export_chunk)
             .finish()
     }

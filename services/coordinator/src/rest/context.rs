@@ -32,6 +32,8 @@ pub struct ApiContext {
     pub limiter: Arc<Semaphore>,
     /// Permits for concurrent batch uploads (`RestConfig::max_concurrent_uploads`).
     pub uploads: Arc<Semaphore>,
+    /// Permits for concurrent mesh conversions (`RestConfig::max_concurrent_mesh_conversions`).
+    pub mesh_conversions: Arc<Semaphore>,
 }
 
 impl ApiContext {
@@ -58,8 +60,20 @@ impl ApiContext {
         let metrics = RestMetrics::register(&registry);
         let limiter = Arc::new(Semaphore::new(config.max_concurrent_requests.max(1)));
         let uploads = Arc::new(Semaphore::new(config.max_concurrent_uploads.max(1)));
+        let mesh_conversions =
+            Arc::new(Semaphore::new(config.max_concurrent_mesh_conversions.max(1)));
         let config = Arc::new(config);
-        Self { pool, store, config, draining, registry, metrics, limiter, uploads }
+        Self {
+            pool,
+            store,
+            config,
+            draining,
+            registry,
+            metrics,
+            limiter,
+            uploads,
+            mesh_conversions,
+        }
     }
 
     /// Whether the coordinator is draining.

@@ -4,6 +4,7 @@
 
 use std::fmt::Write as _;
 
+use axum::body::{Body, Bytes};
 use axum::extract::{Path, RawQuery, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -113,25 +114,54 @@ pub async fn mesh(
     check(&ctx.config, &headers, Access::Read)?;
     let id = parse_uuid("object", &id)?;
     let object = ctx.store.object(id).await?.ok_or_else(|| ApiError::not_found("object", id))?;
+    // Waits for a place before the stored mesh is fetched; the place goes with the conversion,
+    // which a timed-out request does not stop, so abandoned downloads cannot pile up parses.
+    let place = ctx.mesh_conversions.clone().acquire_owned().await.map_err(|_| {
+        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "mesh conversions closed")
+    })?;
     let artifact = ctx.store.get_artifact(object.mesh).await?.ok_or_else(|| {
         ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "the object's mesh is missing")
     })?;
     let transform = object.transform.clone();
     let name = object.name.clone();
-    let obj = tokio::task::spawn_blocking(move || normalised_obj(&artifact.data, transform, &name))
-        .await
-        .map_err(|_| {
-            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "mesh task failed")
-        })??;
+    // The place comes back with the text: a request that timed out meanwhile drops both.
+    let (obj, place) = tokio::task::spawn_blocking(move || {
+        (normalised_obj(&artifact.data, transform, &name), place)
+    })
+    .await
+    .map_err(|_| {
+        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "mesh task failed")
+    })?;
+    let obj = obj?;
     let disposition = format!("attachment; filename=\"{}.obj\"", sanitize(&object.name));
     Ok((
         [
             (header::CONTENT_TYPE, "model/obj".to_owned()),
             (header::CONTENT_DISPOSITION, disposition),
+            (header::CONTENT_LENGTH, obj.len().to_string()),
         ],
-        obj,
+        holding_its_place(obj, place),
     )
         .into_response())
+}
+
+/// Bytes of the OBJ text handed to the connection at a time.
+const MESH_CHUNK: usize = 64 * 1024;
+
+/// `text` as a body of [`MESH_CHUNK`] slices that keeps `place` until its last slice is taken:
+/// a client that reads slowly keeps its conversion place meanwhile, so no more than
+/// `max_concurrent_mesh_conversions` texts are held at once, however slowly they are read.
+fn holding_its_place(text: String, place: tokio::sync::OwnedSemaphorePermit) -> Body {
+    let text = Bytes::from(text);
+    let chunks = futures::stream::unfold((text, 0, place), |(text, at, place)| async move {
+        if at >= text.len() {
+            return None;
+        }
+        let end = (at + MESH_CHUNK).min(text.len());
+        let chunk = text.slice(at..end);
+        Some((Ok::<_, std::convert::Infallible>(chunk), (text, end, place)))
+    });
+    Body::from_stream(chunks)
 }
 
 fn sanitize(name: &str) -> String {
