@@ -373,7 +373,7 @@ pub async fn create(
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     check(&ctx.config, &headers, Access::Operator)?;
     // Held until the response: the body, its temporary files and the parse are this upload's.
-    let _upload = ctx.uploads.clone().try_acquire_owned().map_err(|_| {
+    let upload = ctx.uploads.clone().try_acquire_owned().map_err(|_| {
         ApiError::unavailable(
             format!(
                 "{} batch upload(s) are being received already; retry later",
@@ -395,9 +395,11 @@ pub async fn create(
     let mut problems = check_references(&manifest, &files, ctx.config.max_objects_per_batch)?;
     if problems.is_empty() {
         let (manifest_for_parse, files) = (manifest.clone(), files);
-        let (parsed, files) = tokio::task::spawn_blocking(move || {
+        // The place travels with the parse and back: a request that timed out meanwhile does not
+        // stop the parse, and its place is free only once the parse ends.
+        let (parsed, files, _upload) = tokio::task::spawn_blocking(move || {
             let parsed = parse_objects(&manifest_for_parse, &files);
-            (parsed, files)
+            (parsed, files, upload)
         })
         .await
         .map_err(|_| {
