@@ -151,16 +151,92 @@ fn tilt(x: &Vector3<f64>, a: f64, b: f64) -> Vector3<f64> {
     (x + u * a.tan() + v * b.tan()).normalize()
 }
 
-/// Fits the minimum-volume oriented bounding box of `points` (see the module doc).
+/// Up to this many points the box is searched on their exact convex hull. Beyond, the search
+/// runs on [`extreme_points`] instead: the exact hull of a finely tessellated part can have
+/// hundreds of thousands of vertices, and its cost grows with points × hull vertices (a 250 000
+/// vertex sphere took 18 s). The box found is then measured over every point, so it always
+/// encloses the part; only its orientation can be off the optimum, by what the reduced set
+/// misses of the hull (see [`EXTREME_DIRECTIONS`]).
+pub const OBB_EXACT_POINTS: usize = 4096;
+
+/// Directions (on a hemisphere, each taken both ways) whose extreme points stand for a large
+/// point set. Their largest angular gap is about 0.11 rad, so the reduced hull lies within about
+/// 0.6 % of the part's diameter of the exact one (1 − cos 0.11).
+pub const EXTREME_DIRECTIONS: usize = 1024;
+
+/// The points of `points` extreme along each of [`EXTREME_DIRECTIONS`] directions and their
+/// opposites, in input order without repeats: a subset of the convex hull's vertices.
+pub fn extreme_points(points: &[Point3<f64>]) -> Vec<Point3<f64>> {
+    use rayon::prelude::*;
+    let directions: Vec<Vector3<f64>> =
+        (0..EXTREME_DIRECTIONS).map(|i| fibonacci_direction(i, EXTREME_DIRECTIONS)).collect();
+    // Per direction: (max, its point, min, its point); ties keep the first point, so the result
+    // does not depend on how rayon splits the work.
+    type Extremes = Vec<(f64, usize, f64, usize)>;
+    let fresh = || vec![(f64::NEG_INFINITY, 0, f64::INFINITY, 0); EXTREME_DIRECTIONS];
+    let merge = |mut a: Extremes, b: Extremes| {
+        for (x, y) in a.iter_mut().zip(b) {
+            if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
+                (x.0, x.1) = (y.0, y.1);
+            }
+            if y.2 < x.2 || (y.2 == x.2 && y.3 < x.3) {
+                (x.2, x.3) = (y.2, y.3);
+            }
+        }
+        a
+    };
+    let extremes = points
+        .par_iter()
+        .enumerate()
+        .with_min_len(4096)
+        .fold(fresh, |mut acc, (k, p)| {
+            for (d, e) in directions.iter().zip(acc.iter_mut()) {
+                let t = d.dot(&p.coords);
+                if t > e.0 {
+                    (e.0, e.1) = (t, k);
+                }
+                if t < e.2 {
+                    (e.2, e.3) = (t, k);
+                }
+            }
+            acc
+        })
+        .reduce(fresh, merge);
+    let mut chosen: Vec<usize> = extremes.iter().flat_map(|e| [e.1, e.3]).collect();
+    chosen.sort_unstable();
+    chosen.dedup();
+    chosen.into_iter().map(|k| points[k]).collect()
+}
+
+/// `c`'s axes with the extents of `points` along them.
+fn measured(c: &Candidate, points: &[Point3<f64>]) -> Candidate {
+    let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+    for p in points {
+        let t = Vector3::new(
+            c.axes[0].dot(&p.coords),
+            c.axes[1].dot(&p.coords),
+            c.axes[2].dot(&p.coords),
+        );
+        lo = lo.inf(&t);
+        hi = hi.sup(&t);
+    }
+    let e = hi - lo;
+    Candidate { volume: e.x * e.y * e.z, axes: c.axes, lo, hi }
+}
+
+/// Fits the minimum-volume oriented bounding box of `points` (see the module doc; above
+/// [`OBB_EXACT_POINTS`] points the orientation is searched on their [`extreme_points`]).
 /// Returns `None` for an empty slice.
 pub fn fit_obb(points: &[Point3<f64>]) -> Option<Obb> {
     if points.is_empty() {
         return None;
     }
+    let reduced = points.len() > OBB_EXACT_POINTS;
+    let searched = if reduced { extreme_points(points) } else { points.to_vec() };
     // Only hull vertices matter; fall back to all points when the hull is degenerate (flat).
-    let hull_points = match parry3d_f64::transformation::try_convex_hull(points) {
+    let hull_points = match parry3d_f64::transformation::try_convex_hull(&searched) {
         Ok((v, _)) if v.len() >= 4 => v,
-        _ => points.to_vec(),
+        _ => searched,
     };
     // The lattice plus the three coordinate axes (so axis-aligned parts get exact boxes).
     let candidates = (0..OBB_DIRECTIONS).map(|i| fibonacci_direction(i, OBB_DIRECTIONS)).chain([
@@ -191,6 +267,9 @@ pub fn fit_obb(points: &[Point3<f64>]) -> Option<Obb> {
         if !improved {
             step *= 0.5;
         }
+    }
+    if reduced {
+        best = measured(&best, points);
     }
     Some(canonical(&best))
 }

@@ -168,8 +168,12 @@ pub fn prepare(obj: LoadedObject, cfg: &PrepareConfig) -> Result<PreparedObject,
     let boxes: Vec<crate::Obb> = (0..part_count)
         .into_par_iter()
         .map(|p| {
+            // Each vertex once (a triangle list repeats most about six times).
+            let mut corners: Vec<u32> = input.part_faces(p).flat_map(|f| input.faces[f]).collect();
+            corners.sort_unstable();
+            corners.dedup();
             let points: Vec<Point3<f64>> =
-                input.part_faces(p).flat_map(|f| input.triangle(f)).collect();
+                corners.iter().map(|&v| input.vertices[v as usize]).collect();
             obb::fit_obb(&points).unwrap_or(crate::Obb {
                 center: Point3::origin(),
                 axes: [Vector3::x(), Vector3::y(), Vector3::z()],

@@ -41,6 +41,55 @@ fn obb_of_a_rotated_box_is_the_box() {
     assert!((obb.axes[0].cross(&obb.axes[1]) - obb.axes[2]).norm() < 1e-9);
 }
 
+/// Above `OBB_EXACT_POINTS` the orientation is searched on extreme points: a densely sampled
+/// rotated box is still recovered, and the box of a fine sphere encloses every vertex
+/// and is within half a per cent of the sphere's cube.
+#[test]
+fn obb_of_a_large_point_set_encloses_it_and_stays_tight() {
+    use dexgrasp_mesh::obb::OBB_EXACT_POINTS;
+    let half = Vector3::new(0.10, 0.04, 0.025);
+    let rot = Rotation3::from_euler_angles(0.3, -0.7, 1.1);
+    let shift = Vector3::new(0.01, -0.02, 0.03);
+    // Points on the box's six faces, a 60 × 60 grid each.
+    let mut points = Vec::new();
+    for axis in 0..3 {
+        for side in [-1.0, 1.0] {
+            for i in 0..60 {
+                for j in 0..60 {
+                    let (a, b) = (i as f64 / 59.0 * 2.0 - 1.0, j as f64 / 59.0 * 2.0 - 1.0);
+                    let mut local = Vector3::zeros();
+                    local[axis] = side * half[axis];
+                    local[(axis + 1) % 3] = a * half[(axis + 1) % 3];
+                    local[(axis + 2) % 3] = b * half[(axis + 2) % 3];
+                    points.push(Point3::from(rot * local + shift));
+                }
+            }
+        }
+    }
+    assert!(points.len() > OBB_EXACT_POINTS);
+    let obb = fit_obb(&points).unwrap();
+    for (i, want) in [0.20, 0.08, 0.05].iter().enumerate() {
+        // The orientation search stops at 1e-5 rad steps: some µm on a box of 0.2 m.
+        let rel = (obb.extents[i] - want).abs() / want;
+        assert!(rel < 1e-4, "extent {i}: {} vs {want}", obb.extents[i]);
+    }
+    assert!(obb.axes[0].dot(&(rot * Vector3::x())).abs() > 1.0 - 1e-8, "{:?}", obb.axes[0]);
+
+    let fine = sphere("ball", Point3::origin(), 0.05, 200, 200);
+    assert!(fine.vertices.len() > 5 * OBB_EXACT_POINTS);
+    let obb = fit_obb(&fine.vertices).unwrap();
+    for v in &fine.vertices {
+        let local = v - obb.center;
+        for k in 0..3 {
+            let t = obb.axes[k].dot(&local).abs();
+            assert!(t <= obb.extents[k] / 2.0 + 1e-12, "vertex {v:?} outside along axis {k}");
+        }
+    }
+    // The tightest box of the sphere is its 0.1 m cube, which holds the tessellation too.
+    let volume = obb.extents.x * obb.extents.y * obb.extents.z;
+    assert!(volume < 1.005 * 0.1f64.powi(3), "volume {volume} against the 1e-3 m³ cube");
+}
+
 fn sdf_sphere(p: &Point3<f64>, c: &Point3<f64>, r: f64) -> f64 {
     (p - c).norm() - r
 }
