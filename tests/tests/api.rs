@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
 
-use dexgrasp_coordinator::rest::{nodelay, router_with, ApiContext, RestConfig};
+use dexgrasp_coordinator::rest::{router_with, ApiContext, RestConfig, RestListener};
 use dexgrasp_e2e::{busy_answer, SlowUpload};
 use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_format::{GraspRecord, Validation, Wrist};
@@ -109,9 +109,10 @@ impl App {
         );
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
         let base = format!("http://{}", listener.local_addr().expect("addr"));
+        let listener = RestListener::new(listener, &ctx.config);
         let router = router_with(ctx.clone());
         let server = tokio::spawn(async move {
-            axum::serve(nodelay(listener), router).await.expect("serve");
+            axum::serve(listener, router).await.expect("serve");
         });
         App { db, base, http: reqwest::Client::new(), store, server, ctx }
     }
@@ -932,6 +933,71 @@ async fn a_slow_reader_keeps_its_download_place_until_it_has_the_mesh_or_goes() 
     let obj = response.text().await.unwrap();
     assert_eq!(obj.len(), length);
     assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 2 * 400 * 399);
+    app.finish().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_that_stops_reading_is_cut_off_after_the_send_timeout() {
+    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
+    let app = App::spawn(RestConfig {
+        operator_token: Some(OPERATOR.into()),
+        max_concurrent_mesh_conversions: 1,
+        request_timeout: Duration::from_secs(20),
+        send_timeout: Duration::from_secs(1),
+        ..RestConfig::default()
+    })
+    .await;
+    let manifest = json!({"objects": [{"name": "ball", "mesh": "ball.obj", "category": "ball"}]});
+    let (status, batch) = app
+        .upload(&manifest, &[("ball.obj", sphere_obj(400, 400).into_bytes())], Some(OPERATOR))
+        .await;
+    assert_eq!(status, 201, "{batch}");
+    let ball = batch["objects"][0]["id"].as_str().unwrap().to_owned();
+    let path = format!("/v1/objects/{ball}/mesh");
+
+    let socket = tokio::net::TcpSocket::new_v4().unwrap();
+    socket.set_recv_buffer_size(4096).unwrap();
+    let mut slow =
+        socket.connect(app.base.trim_start_matches("http://").parse().unwrap()).await.unwrap();
+    slow.write_all(format!("GET {path} HTTP/1.1\r\nhost: dexgrasp\r\n\r\n").as_bytes())
+        .await
+        .unwrap();
+    let mut head = vec![0u8; 1024];
+    let n = slow.read(&mut head).await.unwrap();
+    assert!(head[..n].starts_with(b"HTTP/1.1 200"), "{}", String::from_utf8_lossy(&head[..n]));
+
+    // The stalled download is closed a second later and its place is free: the next download
+    // is served well within its 20 s request timeout.
+    let started = std::time::Instant::now();
+    let response = app.http.get(app.url(&path)).send().await.unwrap();
+    assert_eq!(response.status(), 200);
+    let length: usize = response.headers()["content-length"].to_str().unwrap().parse().unwrap();
+    assert_eq!(response.bytes().await.unwrap().len(), length);
+    assert!(started.elapsed() < Duration::from_secs(15), "waited {:?}", started.elapsed());
+    // What the stalled client reads now ends short of the text.
+    let mut rest = Vec::new();
+    let _ = slow.read_to_end(&mut rest).await;
+    assert!(n + rest.len() < length, "the stalled client got all {length} bytes");
+    app.finish().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn connections_beyond_the_cap_wait_until_one_closes() {
+    let app = App::spawn(RestConfig { max_connections: 2, ..RestConfig::default() }).await;
+    let address: std::net::SocketAddr = app.base.trim_start_matches("http://").parse().unwrap();
+    let idle = [
+        tokio::net::TcpStream::connect(address).await.unwrap(),
+        tokio::net::TcpStream::connect(address).await.unwrap(),
+    ];
+    // Both places are taken: a third connection is not served.
+    let client = || reqwest::Client::builder().timeout(Duration::from_secs(1)).build().unwrap();
+    let refused = client().get(app.url("/healthz")).send().await;
+    assert!(refused.as_ref().is_err_and(reqwest::Error::is_timeout), "{refused:?}");
+    // Once one closes, the next is served.
+    let [first, _second] = idle;
+    drop(first);
+    let served = client().get(app.url("/healthz")).send().await.unwrap();
+    assert_eq!(served.status(), 200);
     app.finish().await;
 }
 

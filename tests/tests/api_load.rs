@@ -29,7 +29,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use dexgrasp_coordinator::rest::{nodelay, router_with, ApiContext, RestConfig};
+use dexgrasp_coordinator::rest::{router_with, ApiContext, RestConfig, RestListener};
 use dexgrasp_coordinator::PoolSizes;
 use dexgrasp_store::testing::TestDatabase;
 use dexgrasp_store::{PgStore, PgStoreConfig};
@@ -314,10 +314,9 @@ async fn filtered_grasp_queries_under_64_clients_and_export_throughput() {
     );
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let base = format!("http://{}", listener.local_addr().unwrap());
+    let listener = RestListener::new(listener, &ctx.config);
     let server =
-        tokio::spawn(
-            async move { axum::serve(nodelay(listener), router_with(ctx)).await.unwrap() },
-        );
+        tokio::spawn(async move { axum::serve(listener, router_with(ctx)).await.unwrap() });
     let http = reqwest::Client::builder().pool_max_idle_per_host(CLIENTS).build().unwrap();
 
     // Four objects of four categories, uploaded through the API.

@@ -89,9 +89,11 @@ impl Coordinator {
         });
 
         let mut rest_stop = shutdown.subscribe();
-        let router = crate::rest::router(state.clone());
+        let api = crate::rest::ApiContext::from_app_state(&state);
+        let rest_listener = crate::rest::RestListener::new(rest_listener, &api.config);
+        let router = crate::rest::router_with(api);
         let rest = tokio::spawn(async move {
-            axum::serve(crate::rest::nodelay(rest_listener), router)
+            axum::serve(rest_listener, router)
                 .with_graceful_shutdown(async move {
                     let _ = rest_stop.wait_for(|stop| *stop).await;
                 })

@@ -33,6 +33,11 @@ pub struct RestConfig {
     /// client goes; a conversion outlives a request that timed out and keeps its place until it
     /// ends.
     pub max_concurrent_mesh_conversions: usize,
+    /// Connections open at once; further ones wait unaccepted until one closes
+    /// (`rest::RestListener`). Each open connection can hold one response in memory.
+    pub max_connections: usize,
+    /// A connection whose client takes nothing of what is sent for this long is closed.
+    pub send_timeout: Duration,
     /// Grasps fetched per database round trip while exporting.
     pub export_chunk: u32,
 }
@@ -49,6 +54,8 @@ impl Default for RestConfig {
             max_concurrent_requests: 256,
             max_concurrent_uploads: 2,
             max_concurrent_mesh_conversions: 2,
+            max_connections: 512,
+            send_timeout: Duration::from_secs(60),
             export_chunk: 2_000,
         }
     }
@@ -67,6 +74,8 @@ impl std::fmt::Debug for RestConfig {
             .field("max_concurrent_requests", &self.max_concurrent_requests)
             .field("max_concurrent_uploads", &self.max_concurrent_uploads)
             .field("max_concurrent_mesh_conversions", &self.max_concurrent_mesh_conversions)
+            .field("max_connections", &self.max_connections)
+            .field("send_timeout", &self.send_timeout)
             .field("export_chunk", &self.export_chunk)
             .finish()
     }

@@ -20,6 +20,7 @@ pub mod export;
 pub mod grasps;
 pub mod health;
 pub mod linger;
+pub mod listener;
 pub mod metrics;
 pub mod objects;
 pub mod openapi;
@@ -35,20 +36,7 @@ use axum::Router;
 pub use config::RestConfig;
 pub use context::ApiContext;
 pub use error::{ApiError, ApiResult};
-
-/// `listener` with `TCP_NODELAY` set on every accepted connection, as the REST server runs
-/// (axum leaves Nagle's algorithm on, so the tail of a response could wait for the client's
-/// acknowledgement of its head).
-pub fn nodelay(
-    listener: tokio::net::TcpListener,
-) -> axum::serve::TapIo<tokio::net::TcpListener, fn(&mut tokio::net::TcpStream)> {
-    fn set(tcp: &mut tokio::net::TcpStream) {
-        if let Err(err) = tcp.set_nodelay(true) {
-            tracing::debug!(%err, "cannot set TCP_NODELAY on a REST connection");
-        }
-    }
-    axum::serve::ListenerExt::tap_io(listener, set as fn(&mut tokio::net::TcpStream))
-}
+pub use listener::RestListener;
 
 /// The REST routes for the coordinator, served on `listen`.
 pub fn router(state: crate::AppState) -> Router {
