@@ -889,18 +889,12 @@ async fn mesh_downloads_wait_for_a_conversion_place_within_the_request_timeout()
     app.finish().await;
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_slow_reader_keeps_its_download_place_until_it_has_the_mesh_or_goes() {
+/// Uploads a 320 000-face sphere (its normalised OBJ is about 14 MB, far more than a 4 KiB
+/// receive buffer and the server's send buffer hold) and starts downloading its mesh with a
+/// client that reads the head of the answer and then nothing more. Returns that client, the
+/// mesh's path and the bytes it read.
+async fn stalled_mesh_download(app: &App) -> (tokio::net::TcpStream, String, usize) {
     use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
-    let app = App::spawn(RestConfig {
-        operator_token: Some(OPERATOR.into()),
-        max_concurrent_mesh_conversions: 1,
-        request_timeout: Duration::from_secs(3),
-        ..RestConfig::default()
-    })
-    .await;
-    // 320 000 faces: the normalised OBJ is about 14 MB, far more than the slow reader's socket
-    // and the server's send buffer hold.
     let manifest = json!({"objects": [{"name": "ball", "mesh": "ball.obj", "category": "ball"}]});
     let (status, batch) = app
         .upload(&manifest, &[("ball.obj", sphere_obj(400, 400).into_bytes())], Some(OPERATOR))
@@ -908,8 +902,6 @@ async fn a_slow_reader_keeps_its_download_place_until_it_has_the_mesh_or_goes() 
     assert_eq!(status, 201, "{batch}");
     let ball = batch["objects"][0]["id"].as_str().unwrap().to_owned();
     let path = format!("/v1/objects/{ball}/mesh");
-
-    // A client that reads the head of its download, then nothing more.
     let socket = tokio::net::TcpSocket::new_v4().unwrap();
     socket.set_recv_buffer_size(4096).unwrap();
     let address = app.base.trim_start_matches("http://").parse().unwrap();
@@ -920,6 +912,19 @@ async fn a_slow_reader_keeps_its_download_place_until_it_has_the_mesh_or_goes() 
     let mut head = vec![0u8; 1024];
     let n = slow.read(&mut head).await.unwrap();
     assert!(head[..n].starts_with(b"HTTP/1.1 200"), "{}", String::from_utf8_lossy(&head[..n]));
+    (slow, path, n)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_slow_reader_keeps_its_download_place_until_it_has_the_mesh_or_goes() {
+    let app = App::spawn(RestConfig {
+        operator_token: Some(OPERATOR.into()),
+        max_concurrent_mesh_conversions: 1,
+        request_timeout: Duration::from_secs(3),
+        ..RestConfig::default()
+    })
+    .await;
+    let (slow, path, _) = stalled_mesh_download(&app).await;
 
     // Its text is not sent yet, so it keeps the one place: another download waits past the
     // request timeout.
@@ -938,7 +943,7 @@ async fn a_slow_reader_keeps_its_download_place_until_it_has_the_mesh_or_goes() 
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_stops_reading_is_cut_off_after_the_send_timeout() {
-    use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
+    use tokio::io::AsyncReadExt as _;
     let app = App::spawn(RestConfig {
         operator_token: Some(OPERATOR.into()),
         max_concurrent_mesh_conversions: 1,
@@ -947,24 +952,7 @@ async fn a_client_that_stops_reading_is_cut_off_after_the_send_timeout() {
         ..RestConfig::default()
     })
     .await;
-    let manifest = json!({"objects": [{"name": "ball", "mesh": "ball.obj", "category": "ball"}]});
-    let (status, batch) = app
-        .upload(&manifest, &[("ball.obj", sphere_obj(400, 400).into_bytes())], Some(OPERATOR))
-        .await;
-    assert_eq!(status, 201, "{batch}");
-    let ball = batch["objects"][0]["id"].as_str().unwrap().to_owned();
-    let path = format!("/v1/objects/{ball}/mesh");
-
-    let socket = tokio::net::TcpSocket::new_v4().unwrap();
-    socket.set_recv_buffer_size(4096).unwrap();
-    let mut slow =
-        socket.connect(app.base.trim_start_matches("http://").parse().unwrap()).await.unwrap();
-    slow.write_all(format!("GET {path} HTTP/1.1\r\nhost: dexgrasp\r\n\r\n").as_bytes())
-        .await
-        .unwrap();
-    let mut head = vec![0u8; 1024];
-    let n = slow.read(&mut head).await.unwrap();
-    assert!(head[..n].starts_with(b"HTTP/1.1 200"), "{}", String::from_utf8_lossy(&head[..n]));
+    let (mut slow, path, n) = stalled_mesh_download(&app).await;
 
     // The stalled download is closed a second later and its place is free: the next download
     // is served well within its 20 s request timeout.

@@ -46,9 +46,14 @@ fn pad_obj(path: &Path, bytes: usize) {
 
 /// Runs `dexgrasp ARGS --server URL --token OPERATOR`.
 fn dexgrasp(rest: &str, args: &[&str]) -> Output {
+    dexgrasp_with_token(rest, OPERATOR, args)
+}
+
+/// Runs `dexgrasp ARGS --server URL --token TOKEN`.
+fn dexgrasp_with_token(rest: &str, token: &str, args: &[&str]) -> Output {
     Command::new(dexgrasp_binary())
         .args(args)
-        .args(["--server", rest, "--token", OPERATOR])
+        .args(["--server", rest, "--token", token])
         .env("DEXGRASP_LOG", "warn")
         .output()
         .expect("dexgrasp runs")
@@ -64,14 +69,20 @@ async fn get(rest: &str, path: &str) -> Value {
     response.json().await.expect("JSON")
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn submit_uploads_object_folders_waits_and_refuses_a_broken_folder() {
+/// A fresh database and a `dexgrasp coordinator` on it that takes `OPERATOR`, with its REST URL.
+async fn coordinator() -> (TestDatabase, CoordinatorProcess, String) {
     let db = TestDatabase::create(4).await.expect("fresh test database");
     let coordinator = CoordinatorProcess::spawn(
         db.url(),
         &CoordinatorOptions { operator_token: Some(OPERATOR.into()), ..Default::default() },
     );
     let rest = format!("http://{}", coordinator.rest);
+    (db, coordinator, rest)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn submit_uploads_object_folders_waits_and_refuses_a_broken_folder() {
+    let (db, coordinator, rest) = coordinator().await;
     let _worker = WorkerProcess::spawn(&coordinator.grpc_url(), "submit-worker", 2, TOKEN, 5.0);
 
     // Two example objects as object folders: the mug with its OBJ groups, the hammer as one
@@ -198,12 +209,7 @@ async fn submit_uploads_object_folders_waits_and_refuses_a_broken_folder() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn submit_waits_out_a_server_busy_with_other_uploads() {
-    let db = TestDatabase::create(4).await.expect("fresh test database");
-    let coordinator = CoordinatorProcess::spawn(
-        db.url(),
-        &CoordinatorOptions { operator_token: Some(OPERATOR.into()), ..Default::default() },
-    );
-    let rest = format!("http://{}", coordinator.rest);
+    let (db, coordinator, rest) = coordinator().await;
     // The coordinator receives two uploads at once (`RestConfig::max_concurrent_uploads`): hold
     // both places with uploads that are slow to arrive, until a third is refused with 503.
     let mesh = std::fs::read_to_string(example("mug").join("mug.obj")).unwrap();
@@ -271,23 +277,14 @@ async fn submit_waits_out_a_server_busy_with_other_uploads() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn submit_reports_a_refusal_that_arrives_before_the_upload_is_sent() {
-    let db = TestDatabase::create(4).await.expect("fresh test database");
-    let coordinator = CoordinatorProcess::spawn(
-        db.url(),
-        &CoordinatorOptions { operator_token: Some(OPERATOR.into()), ..Default::default() },
-    );
-    let rest = format!("http://{}", coordinator.rest);
+    let (db, coordinator, rest) = coordinator().await;
     let folder = tempfile::tempdir().unwrap();
     let path = folder.path().join("hammer");
     copy_example("hammer", &path, None);
     // The server checks the token before it reads the body, so its 401 comes while most of this
     // upload is still unsent: submit must show that answer, not a broken connection.
     pad_obj(&path.join("hammer.obj"), 16 << 20);
-    let refused = Command::new(dexgrasp_binary())
-        .args(["submit", path.to_str().unwrap(), "--server", &rest, "--token", "not-the-token"])
-        .env("DEXGRASP_LOG", "warn")
-        .output()
-        .expect("dexgrasp runs");
+    let refused = dexgrasp_with_token(&rest, "not-the-token", &["submit", path.to_str().unwrap()]);
     let stderr = text(&refused.stderr);
     assert!(!refused.status.success(), "{stderr}");
     assert!(stderr.contains("server answered 401"), "{stderr}");
