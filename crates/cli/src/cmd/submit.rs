@@ -125,6 +125,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         files.push((name.clone(), with_gltf_buffers_embedded(path, bytes)?));
     }
     let (content_type, body) = multipart_body(manifest, files)?;
+    // Held once: each attempt sends a clone that shares its bytes.
+    let body = bytes::Bytes::from(body);
 
     let client = args.server.client(true)?;
     // A busy server (503, e.g. other uploads being received) stored nothing: the upload is sent
