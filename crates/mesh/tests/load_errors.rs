@@ -583,3 +583,21 @@ fn gltf_accessors_of_the_wrong_type_are_errors_not_panics() {
         assert!(err.to_string().contains(problem), "{name}: {err}");
     }
 }
+
+#[test]
+fn gltf_primitives_naming_missing_accessors_are_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    // The accessor list is missing: the primitive's POSITION (and its indices) name nothing.
+    let positions = gltf_with_buffer("data:application/octet-stream;base64,AAAA")
+        .replace(r#""accessors":"#, r#""unused":"#);
+    let err = load(&write(dir.path(), "no_accessors.gltf", positions.as_bytes())).unwrap_err();
+    assert!(matches!(err, MeshError::Parse { .. }), "{err}");
+    assert!(err.to_string().contains("accessor 0 does not exist (the file has 0)"), "{err}");
+    // A morph target naming an accessor past the end.
+    let target = gltf_with_buffer("data:application/octet-stream;base64,AAAA").replace(
+        r#""attributes":{"POSITION":0}"#,
+        r#""attributes":{"POSITION":0},"targets":[{"POSITION":5}]"#,
+    );
+    let err = load(&write(dir.path(), "bad_target.gltf", target.as_bytes())).unwrap_err();
+    assert!(err.to_string().contains("accessor 5 does not exist (the file has 1)"), "{err}");
+}

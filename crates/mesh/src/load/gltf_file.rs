@@ -24,7 +24,14 @@ pub(crate) fn parse(
         format: "glTF".to_string(),
         message,
     };
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| err(e.to_string()))?;
+    let unchecked =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| err(e.to_string()))?;
+    let json = unchecked.document.into_json();
+    check_primitive_accessors(&json).map_err(err)?;
+    let gltf = gltf::Gltf {
+        document: gltf::Document::from_json(json).map_err(|e| err(e.to_string()))?,
+        blob: unchecked.blob,
+    };
     // Without a base folder the gltf crate decodes `data:` URIs and refuses file references.
     let base = if external_files { path.parent() } else { None };
     let buffers =
@@ -133,4 +140,28 @@ pub(crate) fn parse(
     }
     super::obj::drop_unused_groups(&mut soup);
     Ok(soup)
+}
+
+/// Refuses a primitive whose attributes, indices or morph targets name an accessor the file
+/// does not have. The gltf crate's validation reads a primitive's `POSITION` accessor before it
+/// checks that the accessor exists, and panics on such a file (gltf-json 1.4), so this runs
+/// first.
+fn check_primitive_accessors(json: &gltf::json::Root) -> Result<(), String> {
+    let count = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let targets = primitive.targets.iter().flatten();
+            let named = primitive
+                .attributes
+                .values()
+                .chain(primitive.indices.iter())
+                .chain(targets.flat_map(|t| [&t.positions, &t.normals, &t.tangents]).flatten());
+            if let Some(bad) = named.map(|a| a.value()).find(|&a| a >= count) {
+                return Err(format!(
+                    "mesh {m}, primitive {p}: accessor {bad} does not exist (the file has {count})"
+                ));
+            }
+        }
+    }
+    Ok(())
 }
