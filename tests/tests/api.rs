@@ -990,6 +990,45 @@ async fn connections_beyond_the_cap_wait_until_one_closes() {
 }
 
 #[tokio::test]
+async fn a_handler_that_panics_answers_500_in_the_error_shape_and_the_server_goes_on() {
+    let app = App::standard().await;
+    // One panicking route behind the guard every `/v1` route passes, sharing the app's context
+    // (its request places and metrics).
+    async fn boom() -> &'static str {
+        panic!("a handler bug")
+    }
+    let router = axum::Router::new()
+        .route("/v1/boom", axum::routing::get(boom))
+        .route_layer(axum::middleware::from_fn_with_state(
+            app.ctx.clone(),
+            dexgrasp_coordinator::rest::metrics::guard,
+        ))
+        .with_state(app.ctx.clone());
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let base = format!("http://{}", listener.local_addr().unwrap());
+    let server = tokio::spawn(async move { axum::serve(listener, router).await.unwrap() });
+    let places = app.ctx.limiter.available_permits();
+    for _ in 0..2 {
+        let response = app.http.get(format!("{base}/v1/boom")).send().await.expect("answered");
+        assert_eq!(response.status(), 500);
+        let body: Value = response.json().await.unwrap();
+        assert_eq!(body["error"]["code"], "internal", "{body}");
+        assert_eq!(body["error"]["message"], "internal error", "{body}");
+    }
+    // The request places came back, the answers were counted, and the API still serves.
+    assert_eq!(app.ctx.limiter.available_permits(), places);
+    let metrics = app.http.get(app.url("/metrics")).send().await.unwrap().text().await.unwrap();
+    let line = metrics
+        .lines()
+        .find(|l| l.starts_with("dexgrasp_http_requests_total") && l.contains("/v1/boom"))
+        .unwrap_or_else(|| panic!("no count of the panicking route:\n{metrics}"));
+    assert!(line.contains(r#"status="500""#) && line.ends_with(" 2"), "{line}");
+    assert_eq!(app.get("/v1/batches").await.0, 200);
+    server.abort();
+    app.finish().await;
+}
+
+#[tokio::test]
 async fn openapi_lists_every_route_and_every_listed_route_is_served() {
     let app = App::standard().await;
     let (status, doc) = app.get("/openapi.json").await;

@@ -3,12 +3,14 @@
 //! Metrics (names per `docs/operations.md`): `dexgrasp_http_requests_total{route, method, status}`
 //! and `dexgrasp_http_request_duration_seconds{route}` (seconds, time to response headers).
 
+use std::panic::AssertUnwindSafe;
 use std::time::Instant;
 
 use axum::extract::{MatchedPath, Request, State};
 use axum::http::StatusCode;
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
+use futures::FutureExt;
 use prometheus::{HistogramOpts, HistogramVec, IntCounterVec, Opts};
 
 use super::context::ApiContext;
@@ -69,7 +71,7 @@ pub async fn observe(State(ctx): State<ApiContext>, request: Request, next: Next
 }
 
 /// Concurrency limit (503 + `Retry-After` when full), response timeout (503 + `Retry-After`),
-/// and metrics.
+/// a 500 for a handler that panics, and metrics.
 pub async fn guard(State(ctx): State<ApiContext>, request: Request, next: Next) -> Response {
     let started = Instant::now();
     let route = route_of(&request);
@@ -98,10 +100,24 @@ async fn limited(ctx: &ApiContext, request: Request, next: Next, route: &str) ->
                 .into_response()
         }
         Ok(permit) => {
-            match tokio::time::timeout(ctx.config.request_timeout, next.run(request)).await {
-                Ok(response) => {
+            // A handler that panics (a bug: bad input is an error, never a panic) answers 500 in
+            // the API's error shape instead of dropping the connection unanswered. A response
+            // whose body is already streaming (an export) can only be cut off.
+            let run = AssertUnwindSafe(next.run(request)).catch_unwind();
+            match tokio::time::timeout(ctx.config.request_timeout, run).await {
+                Ok(Ok(response)) => {
                     drop(permit);
                     response
+                }
+                Ok(Err(panic)) => {
+                    let message = panic
+                        .downcast_ref::<String>()
+                        .map(String::as_str)
+                        .or_else(|| panic.downcast_ref::<&str>().copied())
+                        .unwrap_or("a panic without a message");
+                    tracing::error!(%route, panic = message, "request handler panicked");
+                    ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "internal error")
+                        .into_response()
                 }
                 Err(_) => {
                     tracing::warn!(%route, "request timed out");
