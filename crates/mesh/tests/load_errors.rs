@@ -4,6 +4,10 @@ use std::path::{Path, PathBuf};
 
 use dexgrasp_mesh::{load_object, LoadOptions, MeshError, Repair};
 
+#[path = "common/glb.rs"]
+mod glb;
+use glb::glb;
+
 fn write(dir: &Path, name: &str, content: &[u8]) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, content).expect("write temp file");
@@ -475,32 +479,14 @@ fn binary_stl_loads_as_one_part() {
 /// A GLB with two nodes sharing one triangle mesh, the second translated by +2 m in x.
 fn glb_two_nodes() -> Vec<u8> {
     let positions: [f32; 9] = [0., 0., 0., 1., 0., 0., 0., 1., 0.];
-    let mut bin: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
+    let bin: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
     let json = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0,1]}],
 "nodes":[{"name":"left","mesh":0},{"name":"right","mesh":0,"translation":[2,0,0]}],
 "meshes":[{"name":"tri","primitives":[{"attributes":{"POSITION":0}}]}],
 "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],
 "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36}],
 "buffers":[{"byteLength":36}]}"#;
-    let mut json = json.as_bytes().to_vec();
-    while json.len() % 4 != 0 {
-        json.push(b' ');
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::new();
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    glb(json.as_bytes(), &bin)
 }
 
 #[test]

@@ -14,6 +14,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
 use dexgrasp_mesh::{load_object, prepare, LoadOptions, PrepareConfig};
+
+#[path = "common/glb.rs"]
+mod glb;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -138,21 +141,7 @@ fn gltf() -> Vec<u8> {
 }
 
 fn glb() -> Vec<u8> {
-    let mut json = gltf_json("").into_bytes();
-    while json.len() % 4 != 0 {
-        json.push(b' ');
-    }
-    let bin = gltf_buffer();
-    let mut out = b"glTF".to_vec();
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    glb::glb(gltf_json("").as_bytes(), &gltf_buffer())
 }
 
 const LABELS: &str = r#"{"0": 3, "1": 7, "2": 7, "3": 7}"#;
