@@ -143,7 +143,17 @@ impl App {
         files: &[(&str, Vec<u8>)],
         token: Option<&str>,
     ) -> (u16, Value) {
-        let mut form = reqwest::multipart::Form::new().text("manifest", manifest.to_string());
+        self.upload_text(&manifest.to_string(), files, token).await
+    }
+
+    /// [`Self::upload`] with the manifest as text, which need not be JSON.
+    async fn upload_text(
+        &self,
+        manifest: &str,
+        files: &[(&str, Vec<u8>)],
+        token: Option<&str>,
+    ) -> (u16, Value) {
+        let mut form = reqwest::multipart::Form::new().text("manifest", manifest.to_owned());
         for (name, bytes) in files {
             form = form.part(
                 "file",
@@ -779,6 +789,155 @@ async fn bad_uploads_and_unknown_ids_get_their_status_and_change_nothing() {
         .unwrap();
     assert_eq!(r.status(), 404);
     assert_eq!(app.stored_counts().await, before);
+    app.finish().await;
+}
+
+/// A hostile variant of a valid two-object upload, drawn from `rng`: one or two of a JSON value of
+/// the manifest replaced (by null, a negative or huge number, an empty, NUL-laden or long
+/// string, an empty list or map, a deep list), an unknown key, the manifest text cut or given a
+/// stray byte, a mesh cut or with a number made hostile, a file renamed (to a path outside the
+/// upload too), an extra or repeated file.
+fn hostile_upload(rng: &mut impl rand::Rng) -> (String, Vec<(String, Vec<u8>)>) {
+    let mut manifest = json!({
+        "name": "hostile",
+        "options": {"styles": ["wrap"], "inits_per_part": 8, "seed": 3},
+        "objects": [
+            {"name": "mug", "mesh": "mug.obj", "category": "mug", "real_size": 0.12},
+            {"name": "bottle", "mesh": "bottle.obj"},
+        ]
+    });
+    let mut files = vec![
+        ("mug.obj".to_owned(), mug_obj().into_bytes()),
+        ("bottle.obj".to_owned(), bottle_obj().into_bytes()),
+    ];
+    let mut text = None;
+    for _ in 0..rng.gen_range(1..=2) {
+        match rng.gen_range(0..8) {
+            0 | 1 => {
+                // Some value of the manifest, at any depth, replaced.
+                let mut slots = Vec::new();
+                fn collect(v: &Value, path: Vec<String>, out: &mut Vec<Vec<String>>) {
+                    out.push(path.clone());
+                    let children: Vec<(String, &Value)> = match v {
+                        Value::Object(m) => m.iter().map(|(k, v)| (k.clone(), v)).collect(),
+                        Value::Array(a) => {
+                            a.iter().enumerate().map(|(i, v)| (i.to_string(), v)).collect()
+                        }
+                        _ => Vec::new(),
+                    };
+                    for (key, child) in children {
+                        let mut p = path.clone();
+                        p.push(key);
+                        collect(child, p, out);
+                    }
+                }
+                collect(&manifest, Vec::new(), &mut slots);
+                let path = &slots[rng.gen_range(1..slots.len())];
+                let pointer: String = path.iter().map(|k| format!("/{k}")).collect();
+                let deep = (0..300).fold(json!(0), |v, _| json!([v]));
+                let with = [
+                    Value::Null,
+                    json!(-1),
+                    json!(1e308),
+                    json!(18446744073709551615u64),
+                    json!(""),
+                    json!("a\u{0}b"),
+                    json!("../../etc/passwd"),
+                    json!("x".repeat(70_000)),
+                    json!([]),
+                    json!({}),
+                    json!(true),
+                    deep,
+                ];
+                *manifest.pointer_mut(&pointer).expect("a slot") =
+                    with[rng.gen_range(0..with.len())].clone();
+            }
+            2 => {
+                manifest["objects"][0]["surprise"] = json!(1);
+            }
+            3 => {
+                let mut t = text.take().unwrap_or_else(|| manifest.to_string());
+                let at = rng.gen_range(0..t.len());
+                if rng.gen_bool(0.5) {
+                    t.truncate(at);
+                } else if t.is_char_boundary(at) {
+                    t.insert(at, ['{', '"', ',', ']', '\\', '\u{0}'][rng.gen_range(0..6)]);
+                }
+                text = Some(t);
+            }
+            4 => {
+                let file = &mut files[rng.gen_range(0..2)].1;
+                file.truncate(rng.gen_range(0..file.len()));
+            }
+            5 => {
+                let file = &mut files[rng.gen_range(0..2)].1;
+                let numbers: Vec<usize> = (1..file.len())
+                    .filter(|&i| file[i].is_ascii_digit() && !file[i - 1].is_ascii_digit())
+                    .collect();
+                let at = numbers[rng.gen_range(0..numbers.len())];
+                let hostile = ["nan", "inf", "-1e308", "99999999999", "0"][rng.gen_range(0..5)];
+                file.splice(at..at + 1, hostile.bytes());
+            }
+            6 => {
+                let names =
+                    ["mug.OBJ", "../mug.obj", "/tmp/mug.obj", "a/../../b.obj", "m\\ug.obj", ""];
+                files[rng.gen_range(0..2)].0 = names[rng.gen_range(0..names.len())].to_owned();
+            }
+            _ => {
+                let copy = files[rng.gen_range(0..2)].clone();
+                files.push(if rng.gen_bool(0.5) { copy } else { ("extra.obj".into(), copy.1) });
+            }
+        }
+    }
+    (text.unwrap_or_else(|| manifest.to_string()), files)
+}
+
+/// 80 seeded hostile uploads (`DEXGRASP_HOSTILE_UPLOADS=N` sends N): each is accepted whole
+/// (201, the batch and both objects stored) or refused with a 4xx in the error shape and nothing
+/// stored; any other answer, or none, fails.
+#[tokio::test]
+async fn hostile_uploads_are_answered_in_the_error_shape_and_store_all_or_nothing() {
+    use rand::SeedableRng;
+    let app = App::standard().await;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20261224);
+    let (mut accepted, mut refused) = (0, 0);
+    let cases = std::env::var("DEXGRASP_HOSTILE_UPLOADS").ok().and_then(|v| v.parse().ok());
+    let mut statuses = BTreeMap::new();
+    for case in 0..cases.unwrap_or(80) {
+        let (manifest, files) = hostile_upload(&mut rng);
+        let files: Vec<(&str, Vec<u8>)> =
+            files.iter().map(|(n, b)| (n.as_str(), b.clone())).collect();
+        let before = app.stored_counts().await;
+        let (status, body) = app.upload_text(&manifest, &files, Some(OPERATOR)).await;
+        let after = app.stored_counts().await;
+        let shown = format!(
+            "case {case}: {status} {}",
+            body.to_string().chars().take(400).collect::<String>()
+        );
+        *statuses
+            .entry((status, body["error"]["code"].as_str().unwrap_or("").to_owned()))
+            .or_insert(0) += 1;
+        match status {
+            201 => {
+                // The whole batch, its two objects with it.
+                accepted += 1;
+                assert_eq!(after[0], before[0] + 1, "{shown}");
+                assert_eq!(after[1], before[1] + 2, "{shown}");
+            }
+            400..=499 => {
+                refused += 1;
+                assert_eq!(after, before, "a refused upload stored something: {shown}");
+                assert!(body["error"]["code"].is_string(), "{shown}");
+                assert!(!body["error"]["message"].as_str().unwrap_or("").is_empty(), "{shown}");
+            }
+            _ => panic!("{shown}"),
+        }
+    }
+    // Both outcomes occur, so neither branch is vacuous.
+    assert!(accepted > 0 && refused > 0, "{accepted} accepted, {refused} refused");
+    eprintln!("answers to hostile uploads (status, code): {statuses:?}");
+    // What was accepted is still served.
+    assert_eq!(app.get("/v1/batches").await.0, 200);
     app.finish().await;
 }
 
