@@ -237,7 +237,12 @@ pub struct OptimConfig {
     pub lr_rotation: f64,
     /// Initial Adam step of each joint, radians.
     pub lr_joints: f64,
-    /// The step sizes decay exponentially to this fraction of their initial value at the last iteration.
+    /// The step sizes decay exponentially to this fraction of their initial value at the last
+    /// iteration. A slower decay trades valid grasps for the quick check, as more iterations do
+    /// (`crate::optim`): over all 24 rows of `dexgrasp bench --all` (96 candidates each,
+    /// `--config` with `{"optim":{"lr_final_fraction":F}}`), 0.1 / 0.3 / 1.0 pass the quick check
+    /// 709 / 768 / 780 times and keep 423 / 393 / 341 valid (bottle body wraps 90 / 69 / 23; pot
+    /// body pinches pass the quick check 34 / 62 / 80 times, with no valid one at any decay).
     pub lr_final_fraction: f64,
     /// Adam first-moment decay.
     pub beta1: f64,
