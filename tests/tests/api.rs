@@ -1187,6 +1187,121 @@ async fn a_handler_that_panics_answers_500_in_the_error_shape_and_the_server_goe
     app.finish().await;
 }
 
+/// 400 seeded hostile reads (`DEXGRASP_HOSTILE_READS=N` sends N) of every GET route: unknown,
+/// repeated and empty parameters, values that are huge, negative, non-finite, not UTF-8 once
+/// decoded, badly percent-encoded or 5 000 bytes long, cursors from another query or made up,
+/// and ids of every wrong shape. Each is answered 200 or a 4xx in the error shape, never a 5xx
+/// or a dropped connection.
+#[tokio::test]
+async fn hostile_reads_are_answered_200_or_a_4xx_in_the_error_shape() {
+    use rand::{Rng, SeedableRng};
+    let app = App::standard().await;
+    let batch = app.upload_two_objects("reads").await;
+    app.ingest(&batch, 30).await;
+    let batch_id = batch["id"].as_str().unwrap().to_owned();
+    let object_id = batch["objects"][0]["id"].as_str().unwrap().to_owned();
+    let (_, page) = app.get("/v1/grasps?limit=5").await;
+    let cursor = page["next_cursor"].as_str().expect("a next page").to_owned();
+    let long = "x".repeat(5000);
+    let keys = [
+        "object",
+        "batch",
+        "category",
+        "part",
+        "style",
+        "finger",
+        "min_q1",
+        "max_pen_mm",
+        "valid",
+        "limit",
+        "cursor",
+        "x",
+        "",
+        "limit[]",
+    ];
+    let values = [
+        "",
+        "0",
+        "-1",
+        "1e308",
+        "-1e308",
+        "nan",
+        "inf",
+        "%00",
+        "%ff%fe",
+        "%",
+        "%zz",
+        "+",
+        "99999999999999999999",
+        "1.5",
+        "wrap",
+        "WRAP",
+        "thumb",
+        "palm",
+        "true",
+        "yes",
+        &batch_id,
+        &object_id,
+        "00000000-0000-0000-0000-000000000000",
+        "not-a-uuid",
+        &cursor,
+        "zz",
+        "6772617370733a616263",
+        "mug",
+        "body",
+        &long,
+    ];
+    let ids =
+        ["1", "0", "-1", "99999999999999999999", &object_id, &batch_id, "%2e%2e", "%00", &long];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1224);
+    let cases = std::env::var("DEXGRASP_HOSTILE_READS").ok().and_then(|v| v.parse().ok());
+    let mut statuses = BTreeMap::new();
+    for case in 0..cases.unwrap_or(400) {
+        let id = ids[rng.gen_range(0..ids.len())];
+        let path = match rng.gen_range(0..9) {
+            0 => "/v1/export".to_owned(),
+            1 => "/v1/objects".to_owned(),
+            2 => "/v1/batches".to_owned(),
+            3 => "/v1/stats".to_owned(),
+            4 => format!("/v1/grasps/{id}"),
+            5 => format!("/v1/objects/{id}"),
+            6 => format!("/v1/batches/{id}"),
+            7 => format!("/v1/objects/{id}/mesh"),
+            _ => "/v1/grasps".to_owned(),
+        };
+        let query: Vec<String> = (0..rng.gen_range(0..4))
+            .map(|_| {
+                let key = keys[rng.gen_range(0..keys.len())];
+                format!("{key}={}", values[rng.gen_range(0..values.len())])
+            })
+            .collect();
+        let url = format!("{}{path}?{}", app.base, query.join("&"));
+        let response = app.http.get(&url).send().await.unwrap_or_else(|e| panic!("{url}: {e}"));
+        let status = response.status().as_u16();
+        let body = response.bytes().await.unwrap_or_else(|e| panic!("{url}: body: {e}"));
+        let shown = || {
+            format!(
+                "case {case}: GET {url} → {status} {}",
+                String::from_utf8_lossy(&body[..body.len().min(300)])
+            )
+        };
+        *statuses.entry(status).or_insert(0) += 1;
+        match status {
+            200 => {}
+            400..=499 => {
+                let error: Value =
+                    serde_json::from_slice(&body).unwrap_or_else(|_| panic!("{}", shown()));
+                assert!(error["error"]["code"].is_string(), "{}", shown());
+                assert!(error["error"]["message"].is_string(), "{}", shown());
+            }
+            _ => panic!("{}", shown()),
+        }
+    }
+    assert!(statuses.contains_key(&200) && statuses.keys().any(|s| *s >= 400), "{statuses:?}");
+    eprintln!("answers to hostile reads by status: {statuses:?}");
+    app.finish().await;
+}
+
 #[tokio::test]
 async fn openapi_lists_every_route_and_every_listed_route_is_served() {
     let app = App::standard().await;
