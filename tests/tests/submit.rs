@@ -207,6 +207,39 @@ async fn submit_uploads_object_folders_waits_and_refuses_a_broken_folder() {
     db.drop_database().await.expect("drop test database");
 }
 
+/// A pipe where an object folder's mesh should be is refused at once, not read without end
+/// (no server is needed: the upload is refused before any request).
+#[cfg(unix)]
+#[test]
+fn submit_refuses_a_pipe_in_an_object_folder_instead_of_waiting_on_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("piped");
+    std::fs::create_dir(&folder).unwrap();
+    std::fs::write(folder.join("object.toml"), "mesh = \"mesh.obj\"\n").unwrap();
+    let made = Command::new("mkfifo").arg(folder.join("mesh.obj")).status().expect("mkfifo runs");
+    assert!(made.success());
+    let mut child = Command::new(dexgrasp_binary())
+        .args(["submit", dir.path().to_str().unwrap(), "--server", "http://127.0.0.1:9"])
+        .args(["--token", OPERATOR])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("dexgrasp runs");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while child.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > deadline {
+            child.kill().unwrap();
+            panic!("submit still waits on the pipe after 30 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let output = child.wait_with_output().unwrap();
+    let stderr = text(&output.stderr);
+    assert!(!output.status.success());
+    assert!(stderr.contains("mesh.obj is not a regular file"), "{stderr}");
+    assert!(stderr.contains("hint: a pipe, device or socket cannot be uploaded"), "{stderr}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn submit_waits_out_a_server_busy_with_other_uploads() {
     let (db, coordinator, rest) = coordinator().await;

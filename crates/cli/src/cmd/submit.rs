@@ -120,8 +120,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let manifest = serde_json::to_string(&upload.manifest)?;
     let mut files = Vec::new();
     for (name, path) in &upload.files {
-        let bytes =
-            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let bytes = read_upload_file(path)?;
         files.push((name.clone(), with_gltf_buffers_embedded(path, bytes)?));
     }
     let (content_type, body) = multipart_body(manifest, files)?;
@@ -308,6 +307,22 @@ fn folder_of_objects(dir: &Path, name: &str) -> anyhow::Result<Upload> {
     Ok(upload)
 }
 
+/// The bytes of a file to upload. Only regular files are read, as the mesh loader reads them: a
+/// pipe, device or socket in an object folder (or named by a manifest) could be read without
+/// end.
+fn read_upload_file(path: &Path) -> anyhow::Result<Vec<u8>> {
+    let metadata =
+        std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if !metadata.is_file() {
+        anyhow::bail!(
+            "{} is not a regular file (hint: a pipe, device or socket cannot be uploaded; copy \
+             what it holds into a file)",
+            path.display()
+        );
+    }
+    std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
 /// Adds `path` to the upload under `OBJECT/FILE` (numbered if that name is taken by another
 /// file) and returns the name.
 fn add_file(
@@ -356,9 +371,8 @@ fn with_gltf_buffers_embedded(path: &Path, bytes: Vec<u8>) -> anyhow::Result<Vec
                 .decode_utf8()
                 .with_context(|| format!("{}: buffer {i}'s URI is not UTF-8", path.display()))?;
         let file = folder.join(&*decoded);
-        let data = std::fs::read(&file).with_context(|| {
-            format!("{}: cannot read buffer {i} ({})", path.display(), file.display())
-        })?;
+        let data = read_upload_file(&file)
+            .with_context(|| format!("{}: cannot read buffer {i}", path.display()))?;
         let encoded = base64::engine::general_purpose::STANDARD.encode(data);
         buffer["uri"] = json!(format!("data:application/octet-stream;base64,{encoded}"));
         embedded = true;
