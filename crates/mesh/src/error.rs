@@ -38,7 +38,10 @@ pub enum MeshError {
         path: PathBuf,
     },
     /// The path is not a regular file (a device, a pipe, a socket).
-    #[error("{path}: is not a regular file (hint: pass a mesh file, an object manifest or an object folder)")]
+    #[error(
+        "{path}: is not a regular file (hint: only regular files are read, since a device, pipe \
+         or socket could be read without end)"
+    )]
     NotAFile {
         /// The path.
         path: PathBuf,

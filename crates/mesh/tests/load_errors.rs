@@ -434,6 +434,7 @@ fn only_regular_files_of_a_bounded_size_are_read() {
     let opts = with_labels(dir.path().to_path_buf(), dir.path().to_path_buf());
     let err = load_object(&mesh, &opts).unwrap_err();
     assert!(matches!(err, MeshError::NotAFile { .. }), "{err}");
+    assert!(err.to_string().contains("hint: only regular files are read"), "{err}");
 }
 
 #[test]
