@@ -187,6 +187,64 @@ pub struct PrepareOutput {
     pub config_hash: String,
 }
 
+/// What a prepare job reports about the object must be what preparation can produce, since
+/// the store records it and the synthesis jobs are made from it: a positive finite scale and
+/// finite translation; at least one part; part names distinct and free of NUL; each part of one
+/// of the four categories, with a finite box of unit axes and non-negative extents, a unit
+/// principal direction and a finite non-negative area.
+fn check_findings(output: &PrepareOutput) -> Result<(), String> {
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let unit = |v: &[f64; 3]| {
+        finite(v) && ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() - 1.0).abs() < 1e-6
+    };
+    let t = &output.transform;
+    if !(t.scale.is_finite() && t.scale > 0.0 && finite(&t.translation)) {
+        return Err(format!(
+            "transform {t:?} is not a positive finite scale and a finite translation"
+        ));
+    }
+    if output.category.contains('\0') {
+        return Err("the category holds a NUL character".into());
+    }
+    if output.parts.is_empty() {
+        return Err("no parts".into());
+    }
+    let mut names = std::collections::BTreeSet::new();
+    for part in &output.parts {
+        let name = part.name.escape_debug();
+        if part.name.contains('\0') || !names.insert(part.name.as_str()) {
+            return Err(format!("part \"{name}\" is named twice or holds a NUL character"));
+        }
+        let categories = [
+            dexgrasp_mesh::PartCategory::LidLike,
+            dexgrasp_mesh::PartCategory::DiskLike,
+            dexgrasp_mesh::PartCategory::LShaped,
+            dexgrasp_mesh::PartCategory::ShaftLike,
+        ];
+        if !categories.iter().any(|c| c.as_str() == part.category) {
+            return Err(format!(
+                "part \"{name}\": unknown category \"{}\"",
+                part.category.escape_debug()
+            ));
+        }
+        let obb = &part.obb;
+        let extents = [obb.extents.x, obb.extents.y, obb.extents.z];
+        if !(finite(&[obb.center.x, obb.center.y, obb.center.z])
+            && obb.axes.iter().all(|a| unit(&[a.x, a.y, a.z]))
+            && finite(&extents)
+            && extents.iter().all(|e| *e >= 0.0))
+        {
+            return Err(format!(
+                "part \"{name}\": its box is not finite with unit axes and non-negative extents"
+            ));
+        }
+        if !unit(&part.principal_direction) || !(part.area.is_finite() && part.area >= 0.0) {
+            return Err(format!("part \"{name}\": its principal direction is not a unit vector or its area not a finite non-negative number"));
+        }
+    }
+    Ok(())
+}
+
 /// The dedupe key of an object's prepare job.
 pub fn dedupe_key(object_id: Uuid) -> String {
     format!("{}/{object_id}", JobKind::PrepareObject)
@@ -402,6 +460,9 @@ fn mesh_file_name(uploaded: &str) -> String {
 }
 
 pub(crate) fn expand(input: &PrepareInput, output: PrepareOutput) -> Result<Effects, JobError> {
+    check_findings(&output).map_err(|problem| {
+        JobError::permanent(format!("malformed `{}` output: {problem}", JobKind::PrepareObject))
+    })?;
     let config = PipelineConfig::from_json(&input.options.config)?;
     let options = &input.options;
     options.check()?;

@@ -152,6 +152,13 @@ pub(crate) fn expand(
             grasps.len()
         )));
     }
+    if let Some((reason, count)) = output.rejections.iter().find(|(_, &n)| n > output.candidates) {
+        return Err(JobError::permanent(format!(
+            "validation output is inconsistent: {count} rejections for `{}` of {} candidates",
+            reason.escape_debug(),
+            output.candidates
+        )));
+    }
     crate::expand::grasps_of_part(JobKind::ValidatePart, &grasps, &input.part, &input.style)?;
     let summary = json!({
         "candidates": output.candidates,
@@ -217,5 +224,14 @@ mod tests {
             let err = expand(&input(), output(), grasps).unwrap_err();
             assert!(!err.retryable && err.message.contains(says), "{err:?}");
         }
+        // A reason cannot reject more candidates than there are.
+        let rejections = BTreeMap::from([("penetration".to_owned(), 4)]);
+        let err = expand(
+            &input(),
+            ValidateOutput { rejections, ..output() },
+            packed("handle", "wrap", 0..2),
+        )
+        .unwrap_err();
+        assert!(!err.retryable && err.message.contains("4 rejections for `penetration` of 3"));
     }
 }

@@ -202,3 +202,124 @@ fn malformed_payloads_and_configs_are_permanent_errors() {
     let err = run_job(JobKind::PrepareObject, &job.payload, &ArtifactSet::new()).unwrap_err();
     assert!(err.retryable, "{err}");
 }
+
+/// JSON pointers to every value inside `value` (not the root itself), depth first.
+fn pointers(value: &serde_json::Value) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![(String::new(), value)];
+    while let Some((at, v)) = stack.pop() {
+        if !at.is_empty() {
+            out.push(at.clone());
+        }
+        if let Some(map) = v.as_object() {
+            // Keys are escaped as JSON pointers spell them.
+            let key = |k: &str| k.replace('~', "~0").replace('/', "~1");
+            stack.extend(map.iter().map(|(k, child)| (format!("{at}/{}", key(k)), child)));
+        } else if let Some(items) = v.as_array() {
+            stack.extend(items.iter().enumerate().map(|(i, child)| (format!("{at}/{i}"), child)));
+        }
+    }
+    out
+}
+
+/// A worker's report is input the coordinator must not trust: the result of a real job of each
+/// kind (the mug's preparation, its first synthesis shard, that shard's validation) with every
+/// value inside it replaced in turn by each hostile value, or removed, expands to effects or an
+/// error, never a panic.
+#[test]
+fn hostile_job_results_expand_to_effects_or_errors_never_panics() {
+    let (mut job, mut artifacts) = mug_job();
+    let mut reports = Vec::new();
+    loop {
+        let output = run_job(job.kind, &job.payload, &artifacts).expect("the job runs");
+        for artifact in &output.artifacts {
+            artifacts.insert(artifact.digest.clone(), Arc::new(artifact.data.clone()));
+        }
+        let grasps = dexgrasp_pipeline::pack_grasps(&output.grasps).unwrap();
+        let effects = expand(job.kind, &job.payload, &output.result, grasps.clone()).unwrap();
+        reports.push((job.kind, job.payload.clone(), output.result, grasps));
+        match effects.follow_ups.into_iter().next() {
+            Some(next) => job = next,
+            None => break,
+        }
+    }
+    let kinds: Vec<JobKind> = reports.iter().map(|r| r.0).collect();
+    assert_eq!(kinds, [JobKind::PrepareObject, JobKind::SynthesizePart, JobKind::ValidatePart]);
+    let hostile = [
+        serde_json::Value::Null,
+        json!(-1),
+        json!(1e308),
+        json!(-1e308),
+        json!(u64::MAX),
+        json!(0.5),
+        json!(""),
+        json!("nan"),
+        json!("x".repeat(10_000)),
+        json!([]),
+        json!({}),
+        json!(true),
+    ];
+    let (mut changed, mut refused) = (0, 0);
+    for (kind, payload, result, grasps) in &reports {
+        for pointer in pointers(result) {
+            let (parent, last) = pointer.rsplit_once('/').expect("a pointer below the root");
+            let removed = {
+                let mut bad = result.clone();
+                let holder =
+                    if parent.is_empty() { Some(&mut bad) } else { bad.pointer_mut(parent) };
+                if let Some(map) = holder.and_then(|h| h.as_object_mut()) {
+                    map.remove(&last.replace("~1", "/").replace("~0", "~"));
+                }
+                bad
+            };
+            let replaced = hostile.iter().map(|value| {
+                let mut bad = result.clone();
+                *bad.pointer_mut(&pointer).expect("the pointer resolves") = value.clone();
+                bad
+            });
+            for bad in std::iter::once(removed).chain(replaced) {
+                let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    expand(*kind, payload, &bad, grasps.clone())
+                }));
+                match outcome {
+                    Ok(Ok(_)) => changed += 1,
+                    Ok(Err(e)) => {
+                        assert!(!e.message.is_empty(), "{kind} {pointer}: an empty error");
+                        refused += 1;
+                    }
+                    Err(_) => panic!("{kind}: the result with {pointer} changed panicked: {bad}"),
+                }
+            }
+        }
+    }
+    // Both outcomes occur: some values are free (a summary's counts), most are checked.
+    assert!(changed > 0 && refused > 0, "{changed} expanded, {refused} refused");
+    eprintln!("hostile results: {changed} expanded, {refused} refused");
+}
+
+/// Findings no preparation produces are a malformed output, before anything is recorded or any
+/// synthesis job made from them.
+#[test]
+fn a_prepare_result_with_impossible_findings_is_a_permanent_error() {
+    let (job, inputs) = mug_job();
+    let output = run_job(job.kind, &job.payload, &inputs).expect("the mug prepares");
+    let first = output.result["parts"][0]["name"].clone();
+    let edits: [(&str, serde_json::Value); 9] = [
+        ("/transform/scale", json!(-1.0)),
+        ("/parts", json!([])),
+        ("/parts/1/name", first),
+        ("/parts/0/name", json!("a\u{0}b")),
+        ("/parts/0/category", json!("round")),
+        ("/parts/0/obb/extents/0", json!(-0.1)),
+        ("/parts/0/obb/axes/0", json!([2.0, 0.0, 0.0])),
+        ("/parts/0/principal_direction", json!([0.0, 0.0, 0.0])),
+        ("/parts/0/area", json!(-1.0)),
+    ];
+    for (pointer, value) in edits {
+        let mut bad = output.result.clone();
+        *bad.pointer_mut(pointer).expect("the pointer resolves") = value;
+        let err = expand(job.kind, &job.payload, &bad, Vec::new()).unwrap_err();
+        assert!(!err.retryable, "{pointer}: {err}");
+        assert!(err.message.starts_with("malformed `prepare_object` output: "), "{pointer}: {err}");
+    }
+}
