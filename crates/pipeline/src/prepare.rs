@@ -238,8 +238,11 @@ fn check_findings(output: &PrepareOutput) -> Result<(), String> {
                 "part \"{name}\": its box is not finite with unit axes and non-negative extents"
             ));
         }
-        if !unit(&part.principal_direction) || !(part.area.is_finite() && part.area >= 0.0) {
-            return Err(format!("part \"{name}\": its principal direction is not a unit vector or its area not a finite non-negative number"));
+        if !(unit(&part.principal_direction) && part.area.is_finite() && part.area >= 0.0) {
+            return Err(format!(
+                "part \"{name}\": its principal direction is not a unit vector or its area not \
+                 a finite non-negative number"
+            ));
         }
     }
     Ok(())
