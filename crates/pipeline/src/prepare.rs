@@ -189,9 +189,9 @@ pub struct PrepareOutput {
 
 /// What a prepare job reports about the object must be what preparation can produce, since
 /// the store records it and the synthesis jobs are made from it: a positive finite scale and
-/// finite translation; at least one part; part names distinct and free of NUL; each part of one
-/// of the four categories, with a finite box of unit axes and non-negative extents, a unit
-/// principal direction and a finite non-negative area.
+/// finite translation; at least one part; part names distinct, not blank and free of NUL (as the
+/// loader makes them); each part of one of the four categories, with a finite box of unit axes
+/// and non-negative extents, a unit principal direction and a finite non-negative area.
 fn check_findings(output: &PrepareOutput) -> Result<(), String> {
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     let unit = |v: &[f64; 3]| {
@@ -212,8 +212,11 @@ fn check_findings(output: &PrepareOutput) -> Result<(), String> {
     let mut names = std::collections::BTreeSet::new();
     for part in &output.parts {
         let name = part.name.escape_debug();
-        if part.name.contains('\0') || !names.insert(part.name.as_str()) {
-            return Err(format!("part \"{name}\" is named twice or holds a NUL character"));
+        if part.name.trim().is_empty()
+            || part.name.contains('\0')
+            || !names.insert(part.name.as_str())
+        {
+            return Err(format!("part \"{name}\" is blank, named twice or holds a NUL character"));
         }
         let categories = [
             dexgrasp_mesh::PartCategory::LidLike,

@@ -304,11 +304,12 @@ fn a_prepare_result_with_impossible_findings_is_a_permanent_error() {
     let (job, inputs) = mug_job();
     let output = run_job(job.kind, &job.payload, &inputs).expect("the mug prepares");
     let first = output.result["parts"][0]["name"].clone();
-    let edits: [(&str, serde_json::Value); 9] = [
+    let edits: [(&str, serde_json::Value); 10] = [
         ("/transform/scale", json!(-1.0)),
         ("/parts", json!([])),
         ("/parts/1/name", first),
         ("/parts/0/name", json!("a\u{0}b")),
+        ("/parts/0/name", json!(" ")),
         ("/parts/0/category", json!("round")),
         ("/parts/0/obb/extents/0", json!(-0.1)),
         ("/parts/0/obb/axes/0", json!([2.0, 0.0, 0.0])),
