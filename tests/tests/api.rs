@@ -1038,7 +1038,14 @@ async fn mesh_downloads_wait_for_a_conversion_place_within_the_request_timeout()
         let (http, url) = (app.http.clone(), app.url(&path));
         async move { http.get(url).send().await.unwrap() }
     });
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    // Wait until the download is inside the handler (it holds a request place), where the only
+    // thing it can wait on is the conversion place.
+    let places = app.ctx.config.max_concurrent_requests.max(1);
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while app.ctx.limiter.available_permits() == places {
+        assert!(std::time::Instant::now() < deadline, "the download never reached the server");
+        tokio::time::sleep(Duration::from_millis(1)).await;
+    }
     assert!(!waiting.is_finished(), "the download waits while the place is taken");
     drop(taken);
     let response = waiting.await.unwrap();

@@ -91,6 +91,14 @@ pub enum PartCategory {
 }
 
 impl PartCategory {
+    /// Every category, in declaration order.
+    pub const ALL: [PartCategory; 4] = [
+        PartCategory::LidLike,
+        PartCategory::DiskLike,
+        PartCategory::LShaped,
+        PartCategory::ShaftLike,
+    ];
+
     /// The serialised name (`lid-like`, `disk-like`, `l-shaped`, `shaft-like`).
     pub fn as_str(self) -> &'static str {
         match self {

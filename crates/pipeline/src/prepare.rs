@@ -218,13 +218,7 @@ fn check_findings(output: &PrepareOutput) -> Result<(), String> {
         {
             return Err(format!("part \"{name}\" is blank, named twice or holds a NUL character"));
         }
-        let categories = [
-            dexgrasp_mesh::PartCategory::LidLike,
-            dexgrasp_mesh::PartCategory::DiskLike,
-            dexgrasp_mesh::PartCategory::LShaped,
-            dexgrasp_mesh::PartCategory::ShaftLike,
-        ];
-        if !categories.iter().any(|c| c.as_str() == part.category) {
+        if !dexgrasp_mesh::PartCategory::ALL.iter().any(|c| c.as_str() == part.category) {
             return Err(format!(
                 "part \"{name}\": unknown category \"{}\"",
                 part.category.escape_debug()
