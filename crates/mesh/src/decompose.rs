@@ -16,7 +16,10 @@ pub fn decompose(mesh: &RawMesh, cfg: &PrepareConfig) -> Result<Vec<ConvexPiece>
     let params = VHACDParameters {
         resolution: cfg.vhacd_resolution,
         concavity: cfg.vhacd_concavity,
-        max_convex_hulls: cfg.max_convex_pieces as u32 + 1,
+        // One more than the limit, so that a decomposition over it is seen (and refused).
+        max_convex_hulls: u32::try_from(cfg.max_convex_pieces)
+            .unwrap_or(u32::MAX)
+            .saturating_add(1),
         fill_mode: FillMode::FloodFill { detect_cavities: false },
         ..VHACDParameters::default()
     };

@@ -40,8 +40,8 @@ pub use load::{
     MAX_FILE_BYTES, OBJECT_MANIFESTS, SINGLE_PART_NAME,
 };
 pub use prepare::{
-    normalisation, prepare, PrepareConfig, MAX_DIAGONAL, MAX_SAMPLES_PER_PART, MAX_SDF_NODES,
-    MIN_DIAGONAL,
+    normalisation, prepare, PrepareConfig, MAX_CONVEX_PIECES, MAX_DIAGONAL, MAX_SAMPLES_PER_PART,
+    MAX_SDF_NODES, MIN_DIAGONAL,
 };
 pub use prepared::{
     ClosestPoint, ConvexPiece, Obb, Part, PartCategory, PreparedObject, SurfaceSample, Transform,

@@ -24,6 +24,10 @@ pub const MAX_DIAGONAL: f64 = 0.50;
 pub const MAX_SDF_NODES: usize = 128_000_000;
 /// Most surface samples per part a configuration may ask for (`samples_per_part`).
 pub const MAX_SAMPLES_PER_PART: usize = 1_000_000;
+/// Largest `max_convex_pieces` a configuration may set (20× the default). V-HACD splits to a
+/// depth of log₂ of the limit, and parry's computation of that depth never ends for limits near
+/// 2³¹; a simulation of thousands of pieces per object would crawl long before.
+pub const MAX_CONVEX_PIECES: usize = 4096;
 
 /// Settings of [`prepare`]. The defaults are the documented production values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -72,13 +76,15 @@ impl Default for PrepareConfig {
 }
 
 impl PrepareConfig {
-    fn check(&self) -> Result<(), MeshError> {
+    /// Checks that every value is in its valid range, as [`prepare`] does before it starts, so a
+    /// configuration can be refused before any object is sent to be prepared with it.
+    pub fn check(&self) -> Result<(), MeshError> {
         let bad = |s: String| Err(MeshError::Config(s));
         if !(self.sdf_spacing.is_finite() && self.sdf_spacing > 0.0) {
-            return bad(format!("sdf_spacing must be > 0, got {}", self.sdf_spacing));
+            return bad(format!("sdf_spacing must be > 0, got {:?}", self.sdf_spacing));
         }
         if !(self.sdf_margin.is_finite() && self.sdf_margin >= 0.05) {
-            return bad(format!("sdf_margin must be >= 0.05 m, got {}", self.sdf_margin));
+            return bad(format!("sdf_margin must be >= 0.05 m, got {:?}", self.sdf_margin));
         }
         // Upper bounds keep a configuration from asking for memory without end: a grid of
         // 128 M nodes is 1 GiB of values (16 × the default), 1 M samples per part 80 MB.
@@ -106,8 +112,11 @@ impl PrepareConfig {
         if !(self.vhacd_concavity.is_finite() && self.vhacd_concavity > 0.0) {
             return bad("vhacd_concavity must be > 0".into());
         }
-        if self.max_convex_pieces == 0 {
-            return bad("max_convex_pieces must be >= 1".into());
+        if !(1..=MAX_CONVEX_PIECES).contains(&self.max_convex_pieces) {
+            return bad(format!(
+                "max_convex_pieces must be in 1..={MAX_CONVEX_PIECES}, got {}",
+                self.max_convex_pieces
+            ));
         }
         Ok(())
     }

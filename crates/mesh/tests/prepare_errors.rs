@@ -91,11 +91,18 @@ fn settings_asking_for_memory_without_end_are_refused_before_any_work() {
         PrepareConfig { sdf_max_nodes: 1 << 40, ..test_cfg() },
         PrepareConfig { samples_per_part: 1 << 40, ..test_cfg() },
         PrepareConfig { samples_per_part: 0, ..test_cfg() },
+        // V-HACD's depth for a limit near 2³¹ is never computed: refused, not run.
+        PrepareConfig { max_convex_pieces: usize::MAX, ..test_cfg() },
+        PrepareConfig { max_convex_pieces: dexgrasp_mesh::MAX_CONVEX_PIECES + 1, ..test_cfg() },
     ];
     for cfg in cases {
         let err = prepared(solid.clone(), &cfg).unwrap_err();
         assert!(matches!(err, MeshError::Config(_)), "{err}");
     }
-    let at_most = PrepareConfig { sdf_max_nodes: dexgrasp_mesh::MAX_SDF_NODES, ..test_cfg() };
+    let at_most = PrepareConfig {
+        sdf_max_nodes: dexgrasp_mesh::MAX_SDF_NODES,
+        max_convex_pieces: dexgrasp_mesh::MAX_CONVEX_PIECES,
+        ..test_cfg()
+    };
     prepared(solid, &at_most).expect("the bounds themselves are allowed");
 }
