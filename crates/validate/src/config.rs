@@ -369,7 +369,7 @@ impl ValidateConfig {
             if !(value.is_finite() && value > 0.0) {
                 return Err(crate::ValidateError::Config {
                     field: name.to_owned(),
-                    message: format!("must be a finite positive number, got {value}"),
+                    message: format!("must be a finite positive number, got {value:?}"),
                 });
             }
         }
@@ -388,7 +388,7 @@ impl ValidateConfig {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(crate::ValidateError::Config {
                     field: name.to_owned(),
-                    message: format!("must be a finite non-negative number, got {value}"),
+                    message: format!("must be a finite non-negative number, got {value:?}"),
                 });
             }
         }
@@ -402,7 +402,7 @@ impl ValidateConfig {
             if value > max {
                 return Err(crate::ValidateError::Config {
                     field: name.to_owned(),
-                    message: format!("must be at most {max} (a link at rest), got {value}"),
+                    message: format!("must be at most {max} (a link at rest), got {value:?}"),
                 });
             }
         }
@@ -414,7 +414,7 @@ impl ValidateConfig {
             if !(value > 0.0 && value <= 1.0) {
                 return Err(crate::ValidateError::Config {
                     field: name.to_owned(),
-                    message: format!("must be in (0, 1], got {value}"),
+                    message: format!("must be in (0, 1], got {value:?}"),
                 });
             }
         }
@@ -457,7 +457,10 @@ impl ValidateConfig {
         if self.sample_spacing_mm < MIN_SAMPLE_SPACING_MM {
             return too_much(
                 "sample_spacing_mm",
-                format!("must be at least {MIN_SAMPLE_SPACING_MM}, got {}", self.sample_spacing_mm),
+                format!(
+                    "must be at least {MIN_SAMPLE_SPACING_MM}, got {:?}",
+                    self.sample_spacing_mm
+                ),
             );
         }
         let bounded = [
@@ -470,35 +473,70 @@ impl ValidateConfig {
                 return too_much(name, format!("must be at most {max}, got {value}"));
             }
         }
-        let push_steps = self.sim.push_duration_s / self.sim.dt;
-        let closing_steps =
-            2.0 * self.sim.closing_waypoints as f64 * self.sim.steps_per_waypoint as f64;
-        for (name, steps) in
-            [("sim.push_duration_s", push_steps), ("sim.closing_waypoints", closing_steps)]
-        {
-            if steps > MAX_SIMULATION_STEPS {
-                return too_much(
-                    name,
-                    format!(
-                        "asks for {steps:.0} simulation steps, more than {MAX_SIMULATION_STEPS} \
-                         (with sim.dt = {} s)",
-                        self.sim.dt
-                    ),
-                );
+        // Step counts, named by the settings they come from; shortest digits while they are
+        // countable, an exponent beyond (a hostile 1e300 would print three hundred digits, and
+        // so would the settings themselves but for `{:?}`).
+        let count = |steps: f64| {
+            if steps < 1e12 {
+                format!("{steps:.0}")
+            } else {
+                format!("{steps:.2e}")
             }
+        };
+        let (sim, pregrasp) = (&self.sim, &self.pregrasp);
+        let push_steps = sim.push_duration_s / sim.dt;
+        if push_steps > MAX_SIMULATION_STEPS {
+            return too_much(
+                "sim.push_duration_s",
+                format!(
+                    "{:?} s at sim.dt = {:?} s asks for {} simulation steps per push, more than \
+                     {MAX_SIMULATION_STEPS}",
+                    sim.push_duration_s,
+                    sim.dt,
+                    count(push_steps)
+                ),
+            );
+        }
+        let closing_steps = 2.0 * sim.closing_waypoints as f64 * sim.steps_per_waypoint as f64;
+        if closing_steps > MAX_SIMULATION_STEPS {
+            return too_much(
+                "sim.closing_waypoints",
+                format!(
+                    "{} waypoints of sim.steps_per_waypoint = {} ask for {} simulation steps, \
+                     more than {MAX_SIMULATION_STEPS} (with sim.dt = {:?} s)",
+                    sim.closing_waypoints,
+                    sim.steps_per_waypoint,
+                    count(closing_steps),
+                    sim.dt
+                ),
+            );
         }
         // The pregrasp backs a fingertip out over at most three clearances.
-        let retreat_steps = 3.0 * self.pregrasp.clearance_mm / self.pregrasp.step_mm;
-        let opening_steps = self.pregrasp.max_opening_rad / self.pregrasp.step_rad;
-        for (name, steps) in
-            [("pregrasp.step_mm", retreat_steps), ("pregrasp.step_rad", opening_steps)]
-        {
-            if steps > MAX_PREGRASP_STEPS {
-                return too_much(
-                    name,
-                    format!("makes {steps:.0} pregrasp steps, more than {MAX_PREGRASP_STEPS}"),
-                );
-            }
+        let retreat_steps = 3.0 * pregrasp.clearance_mm / pregrasp.step_mm;
+        if retreat_steps > MAX_PREGRASP_STEPS {
+            return too_much(
+                "pregrasp.step_mm",
+                format!(
+                    "{:?} mm with pregrasp.clearance_mm = {:?} makes {} pregrasp steps, more than \
+                     {MAX_PREGRASP_STEPS}",
+                    pregrasp.step_mm,
+                    pregrasp.clearance_mm,
+                    count(retreat_steps)
+                ),
+            );
+        }
+        let opening_steps = pregrasp.max_opening_rad / pregrasp.step_rad;
+        if opening_steps > MAX_PREGRASP_STEPS {
+            return too_much(
+                "pregrasp.step_rad",
+                format!(
+                    "{:?} rad with pregrasp.max_opening_rad = {:?} makes {} pregrasp steps, more \
+                     than {MAX_PREGRASP_STEPS}",
+                    pregrasp.step_rad,
+                    pregrasp.max_opening_rad,
+                    count(opening_steps)
+                ),
+            );
         }
         Ok(())
     }
@@ -599,6 +637,21 @@ mod tests {
             let mut config = ValidateConfig::default();
             edit(&mut config);
             assert_eq!(rejected_field(&config).as_deref(), Some(field));
+        }
+        // A bound on a product or a ratio names both its settings, and a hostile count prints
+        // as a number one can read.
+        type Partner = (&'static str, Edit);
+        let partners: [Partner; 4] = [
+            ("sim.dt", |c| c.sim.dt = 1e-300),
+            ("sim.steps_per_waypoint", |c| c.sim.steps_per_waypoint = usize::MAX),
+            ("pregrasp.clearance_mm", |c| c.pregrasp.clearance_mm = 1e300),
+            ("pregrasp.max_opening_rad", |c| c.pregrasp.max_opening_rad = 1e300),
+        ];
+        for (partner, edit) in partners {
+            let mut config = ValidateConfig::default();
+            edit(&mut config);
+            let message = config.check().unwrap_err().to_string();
+            assert!(message.contains(partner) && message.len() < 300, "{partner}: {message}");
         }
         // The documented converged budget and a fine spacing stay usable.
         let mut converged = ValidateConfig::default();

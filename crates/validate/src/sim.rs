@@ -493,8 +493,10 @@ impl World {
         };
         let per_interval = interval / stride;
         let windows = self.config.settle_checks.max(self.config.settle_near_checks);
-        // The object's poses at the last `windows` intervals' worth of strides, oldest first.
-        let mut poses = VecDeque::with_capacity(windows * per_interval + 1);
+        // The object's poses at the last `windows` intervals' worth of strides, oldest first
+        // (a push has at most `total / stride + 1` of them, whatever the windows ask for).
+        let keep = windows.saturating_mul(per_interval).saturating_add(1);
+        let mut poses = VecDeque::with_capacity(keep.min(total / stride.max(1) + 2));
         let com = self.object_com_in_body();
         let limits = (self.config.settle_translation_mm, self.config.settle_rotation_deg);
         poses.push_back(*self.bodies[self.object].position());
@@ -518,7 +520,7 @@ impl World {
                 if self.config.settle_checks == 0 {
                     continue;
                 }
-                if poses.len() == windows * per_interval + 1 {
+                if poses.len() == keep {
                     poses.pop_front();
                 }
                 poses.push_back(*self.bodies[self.object].position());
