@@ -389,6 +389,32 @@ impl InitConfig {
         }
         config
     }
+
+    /// The joint overrides of [`InitConfig::joints`] as `(joint index, radians)` of `hand`:
+    /// refused when a name is not one of the hand's joints or a value lies outside its limits.
+    pub fn joint_overrides(
+        &self,
+        hand: &dexgrasp_hand::HandModel,
+    ) -> Result<Vec<(usize, f64)>, SynthError> {
+        let mut overrides = Vec::with_capacity(self.joints.len());
+        for (name, &value) in &self.joints {
+            let joint = hand.joint_index(name).ok_or_else(|| {
+                SynthError::InvalidConfig(format!(
+                    "init.joints names {name:?}, not a joint of {} (joints: {})",
+                    hand.name(),
+                    hand.joint_names().join(", ")
+                ))
+            })?;
+            let (lo, hi) = hand.joint_limits()[joint];
+            if !(value >= lo && value <= hi) {
+                return Err(SynthError::InvalidConfig(format!(
+                    "init.joints.{name} = {value:?} lies outside the joint's limits [{lo}, {hi}]"
+                )));
+            }
+            overrides.push((joint, value));
+        }
+        Ok(overrides)
+    }
 }
 
 impl Default for InitConfig {
@@ -490,7 +516,7 @@ impl SynthConfig {
         for (name, value) in nonneg {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(SynthError::InvalidConfig(format!(
-                    "{name} = {value} must be finite and ≥ 0"
+                    "{name} = {value:?} must be finite and ≥ 0"
                 )));
             }
         }
@@ -503,13 +529,13 @@ impl SynthConfig {
         for (name, value) in unit {
             if !(0.0..1.0).contains(&value) {
                 return Err(SynthError::InvalidConfig(format!(
-                    "{name} = {value} must lie in [0, 1)"
+                    "{name} = {value:?} must lie in [0, 1)"
                 )));
             }
         }
         if i.away_from_other_parts_cos.is_nan() || i.away_from_other_parts_cos < -1.0 {
             return Err(SynthError::InvalidConfig(format!(
-                "init.away_from_other_parts_cos = {} must be ≥ −1 (1 or more turns the rule off)",
+                "init.away_from_other_parts_cos = {:?} must be ≥ −1 (1 or more turns the rule off)",
                 i.away_from_other_parts_cos
             )));
         }
@@ -518,25 +544,25 @@ impl SynthConfig {
         {
             if !(value.is_finite() && value.abs() <= std::f64::consts::FRAC_PI_2) {
                 return Err(SynthError::InvalidConfig(format!(
-                    "{name} = {value} rad must lie in [−π/2, π/2] (a quarter turn either way)"
+                    "{name} = {value:?} rad must lie in [−π/2, π/2] (a quarter turn either way)"
                 )));
             }
         }
         if !(i.other_part_clearance.is_finite() && i.other_part_clearance >= 0.0) {
             return Err(SynthError::InvalidConfig(format!(
-                "init.other_part_clearance = {} must be a finite distance ≥ 0 (0 turns it off)",
+                "init.other_part_clearance = {:?} must be a finite distance ≥ 0 (0 turns it off)",
                 i.other_part_clearance
             )));
         }
         if !(e.barrier_threshold.is_finite() && e.barrier_threshold > 0.0) {
             return Err(SynthError::InvalidConfig(format!(
-                "energy.barrier_threshold = {} must be > 0",
+                "energy.barrier_threshold = {:?} must be > 0",
                 e.barrier_threshold
             )));
         }
         if !(o.lr_final_fraction > 0.0 && o.lr_final_fraction <= 1.0) {
             return Err(SynthError::InvalidConfig(format!(
-                "optim.lr_final_fraction = {} must lie in (0, 1]",
+                "optim.lr_final_fraction = {:?} must lie in (0, 1]",
                 o.lr_final_fraction
             )));
         }
@@ -549,20 +575,20 @@ impl SynthConfig {
             || i.backoff_max / i.backoff_step > MAX_BACKOFF_STEPS
         {
             return Err(SynthError::InvalidConfig(format!(
-                "init.backoff_step = {} must be > 0 and at most {MAX_BACKOFF_STEPS} steps of it \
-                 fit in init.backoff_max = {}",
+                "init.backoff_step = {:?} must be > 0 and at most {MAX_BACKOFF_STEPS} steps of it \
+                 fit in init.backoff_max = {:?}",
                 i.backoff_step, i.backoff_max
             )));
         }
         if !(i.retreat_max.is_finite() && i.retreat_max >= i.retreat_min) {
             return Err(SynthError::InvalidConfig(format!(
-                "init.retreat_max = {} must be ≥ init.retreat_min = {}",
+                "init.retreat_max = {:?} must be ≥ init.retreat_min = {:?}",
                 i.retreat_max, i.retreat_min
             )));
         }
         if o.iterations > MAX_ITERATIONS {
             return Err(SynthError::InvalidConfig(format!(
-                "optim.iterations = {} must be at most {MAX_ITERATIONS} (the default is 700; one \
+                "optim.iterations = {:?} must be at most {MAX_ITERATIONS} (the default is 700; one \
                  candidate at the bound takes a few seconds)",
                 o.iterations
             )));
@@ -578,7 +604,7 @@ impl SynthConfig {
         for (name, value) in placements {
             if value > MAX_PLACEMENT {
                 return Err(SynthError::InvalidConfig(format!(
-                    "{name} = {value} m must be at most {MAX_PLACEMENT} m (a distance at the \
+                    "{name} = {value:?} m must be at most {MAX_PLACEMENT} m (a distance at the \
                      hand's scale; the normalised object fits within 0.5 m)"
                 )));
             }

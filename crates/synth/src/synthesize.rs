@@ -113,23 +113,7 @@ impl<'a> SynthSetup<'a> {
         let grasp_points = chosen.into_iter().map(|i| samples[i]).collect();
         let barrier = BarrierField::new(&outside, config.energy.barrier_threshold);
         let frame = PalmFrame::new(hand, style);
-        let mut overrides = Vec::with_capacity(config.init.joints.len());
-        for (name, &value) in &config.init.joints {
-            let joint = hand.joint_index(name).ok_or_else(|| {
-                SynthError::InvalidConfig(format!(
-                    "init.joints names {name:?}, not a joint of {} (joints: {})",
-                    hand.name(),
-                    hand.joint_names().join(", ")
-                ))
-            })?;
-            let (lo, hi) = hand.joint_limits()[joint];
-            if !(value >= lo && value <= hi) {
-                return Err(SynthError::InvalidConfig(format!(
-                    "init.joints.{name} = {value} lies outside the joint's limits [{lo}, {hi}]"
-                )));
-            }
-            overrides.push((joint, value));
-        }
+        let overrides = config.init.joint_overrides(hand)?;
         let start = |anchor: Anchor| {
             let mut joints = match anchor {
                 Anchor::Palm => hand.canonical_joints_thin(style).to_vec(),
