@@ -50,7 +50,8 @@ impl PipelineConfig {
         let config = if value.is_null() {
             Self::default()
         } else {
-            Self::deserialize(value).map_err(|e| {
+            // The error names the setting it is about (`synth.optim.iterations: invalid type…`).
+            serde_path_to_error::deserialize::<_, Self>(value).map_err(|e| {
                 JobError::permanent(format!(
                     "invalid pipeline configuration: {e} (hint: `config` takes the sections \
                      `hand`, `prepare`, `synth` and `validate`; see docs/api.md)"
@@ -61,12 +62,15 @@ impl PipelineConfig {
         Ok(config)
     }
 
-    /// Checks the values the synthesis and validation crates can check up front, and that the
-    /// hand exists. (Preparation settings are checked by `prepare` itself.)
+    /// Checks every section's values as its stage will (so upload refuses a configuration
+    /// that would fail every job of the batch), and that the hand exists.
     pub fn check(&self) -> Result<(), JobError> {
+        self.prepare.check().map_err(|e| JobError::permanent(e.to_string()))?;
         self.synth.validate().map_err(|e| JobError::permanent(e.to_string()))?;
         self.validate.check().map_err(|e| JobError::permanent(e.to_string()))?;
-        self.hand_model()?;
+        let hand = self.hand_model()?;
+        // Joint overrides name the hand's joints, so only the hand can check them.
+        self.synth.init.joint_overrides(&hand).map_err(|e| JobError::permanent(e.to_string()))?;
         Ok(())
     }
 
@@ -113,6 +117,9 @@ mod tests {
             serde_json::json!({"synthesis": {}}),
             serde_json::json!({"synth": {"energy": {"w_pen": -1.0}}}),
             serde_json::json!({"hand": "octopus"}),
+            serde_json::json!({"prepare": {"sdf_spacing": -1.0}}),
+            serde_json::json!({"synth": {"init": {"joints": {"rh_NOJ1": 0.1}}}}),
+            serde_json::json!({"synth": {"init": {"joints": {"rh_FFJ3": 9.0}}}}),
             serde_json::json!([1, 2]),
         ] {
             let err = PipelineConfig::from_json(&bad).unwrap_err();

@@ -507,6 +507,20 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(bad.resolve().unwrap_err().status, 400);
+        // Out of range or of the wrong type in any section, preparation included (every job
+        // would refuse it): refused, naming the setting.
+        for (config, setting) in [
+            (json!({"synth": {"optim": {"iterations": 1_000_000_000}}}), "optim.iterations"),
+            (json!({"synth": {"optim": {"iterations": "many"}}}), "synth.optim.iterations"),
+            (json!({"validate": {"sim": {"dt": 0.0}}}), "sim.dt"),
+            (json!({"prepare": {"samples_per_part": 0}}), "samples_per_part"),
+            (json!({"synth": {"init": {"joints": {"rh_NOJ1": 0.1}}}}), "rh_NOJ1"),
+        ] {
+            let bad = ManifestOptions { config: Some(config.clone()), ..Default::default() };
+            let err = bad.resolve().unwrap_err();
+            assert_eq!(err.status, 400, "{config}");
+            assert!(err.message.contains(setting), "{config}: {}", err.message);
+        }
         let good = ManifestOptions {
             config: Some(json!({"synth": {"optim": {"iterations": 3}}})),
             ..Default::default()
