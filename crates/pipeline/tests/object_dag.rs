@@ -3,62 +3,14 @@
 //! two runs (on one thread and on two) are byte-identical, that the yields add up, and that bad
 //! input fails with a clear, correctly classified error.
 
-use std::path::PathBuf;
+mod common;
+
 use std::sync::Arc;
 
-use dexgrasp_pipeline::prepare::{self, ObjectOptions, PrepareInput};
+use common::{mug_job, pointers, INITS, MUG_ID, SHARD, STYLES};
 use dexgrasp_pipeline::synthesize::SynthesizeInput;
 use dexgrasp_pipeline::{expand, local, run_job, ArtifactSet, FollowUp, JobKind};
 use serde_json::json;
-use uuid::Uuid;
-
-fn example(file: &str) -> Vec<u8> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/objects").join(file);
-    std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
-/// Settings small enough for a unit test on two cores (coarse grid, few samples, few
-/// optimiser iterations, short gravity pushes); the DAG is the production one.
-fn tiny_config() -> serde_json::Value {
-    json!({
-        "prepare": {"samples_per_part": 256, "sdf_spacing": 0.005, "sdf_exact_band": 0.01,
-                    "vhacd_resolution": 16},
-        "synth": {"optim": {"iterations": 20}},
-        "validate": {"sim": {"push_duration_s": 0.5}},
-    })
-}
-
-const STYLES: usize = 2;
-const MUG_ID: Uuid = Uuid::from_u128(0x006d_7567);
-const INITS: u32 = 4;
-const SHARD: u32 = 2;
-
-fn mug_job() -> (FollowUp, ArtifactSet) {
-    let mesh = example("mug/mug.obj");
-    let mut artifacts = ArtifactSet::new();
-    let digest = dexgrasp_pipeline::digest_hex(&mesh);
-    artifacts.insert(digest.clone(), Arc::new(mesh));
-    let input = PrepareInput {
-        object_id: MUG_ID,
-        name: "mug".into(),
-        category: "mug".into(),
-        mesh: digest,
-        mesh_file: "mug.obj".into(),
-        face_labels: None,
-        part_names: None,
-        real_size: None,
-        labels_checksum: None,
-        single_part: None,
-        options: ObjectOptions {
-            styles: vec!["wrap".into(), "pinch".into()],
-            inits_per_part: INITS,
-            shard_size: SHARD,
-            seed: 7,
-            config: tiny_config(),
-        },
-    };
-    (prepare::job(&input), artifacts)
-}
 
 fn keys(jobs: &[FollowUp]) -> Vec<String> {
     jobs.iter().map(|j| j.dedupe_key.clone()).collect()
@@ -201,25 +153,6 @@ fn malformed_payloads_and_configs_are_permanent_errors() {
     // A mesh that was never fetched is worth retrying.
     let err = run_job(JobKind::PrepareObject, &job.payload, &ArtifactSet::new()).unwrap_err();
     assert!(err.retryable, "{err}");
-}
-
-/// JSON pointers to every value inside `value` (not the root itself), depth first.
-fn pointers(value: &serde_json::Value) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut stack = vec![(String::new(), value)];
-    while let Some((at, v)) = stack.pop() {
-        if !at.is_empty() {
-            out.push(at.clone());
-        }
-        if let Some(map) = v.as_object() {
-            // Keys are escaped as JSON pointers spell them.
-            let key = |k: &str| k.replace('~', "~0").replace('/', "~1");
-            stack.extend(map.iter().map(|(k, child)| (format!("{at}/{}", key(k)), child)));
-        } else if let Some(items) = v.as_array() {
-            stack.extend(items.iter().enumerate().map(|(i, child)| (format!("{at}/{i}"), child)));
-        }
-    }
-    out
 }
 
 /// A worker's report is input the coordinator must not trust: the result of a real job of each
