@@ -473,70 +473,51 @@ impl ValidateConfig {
                 return too_much(name, format!("must be at most {max}, got {value}"));
             }
         }
-        // Step counts, named by the settings they come from; shortest digits while they are
-        // countable, an exponent beyond (a hostile 1e300 would print three hundred digits, and
-        // so would the settings themselves but for `{:?}`).
-        let count = |steps: f64| {
-            if steps < 1e12 {
-                format!("{steps:.0}")
-            } else {
-                format!("{steps:.2e}")
-            }
-        };
+        // Step counts, each refused under the setting it is bounded by and told with the
+        // settings it comes from (`{:?}` shows a hostile 1e300 as such, not as 301 digits).
         let (sim, pregrasp) = (&self.sim, &self.pregrasp);
-        let push_steps = sim.push_duration_s / sim.dt;
-        if push_steps > MAX_SIMULATION_STEPS {
-            return too_much(
+        let step_counts = [
+            (
                 "sim.push_duration_s",
-                format!(
-                    "{:?} s at sim.dt = {:?} s asks for {} simulation steps per push, more than \
-                     {MAX_SIMULATION_STEPS}",
-                    sim.push_duration_s,
-                    sim.dt,
-                    count(push_steps)
-                ),
-            );
-        }
-        let closing_steps = 2.0 * sim.closing_waypoints as f64 * sim.steps_per_waypoint as f64;
-        if closing_steps > MAX_SIMULATION_STEPS {
-            return too_much(
+                sim.push_duration_s / sim.dt,
+                MAX_SIMULATION_STEPS,
+                format!("{:?} s at sim.dt = {:?} s", sim.push_duration_s, sim.dt),
+            ),
+            (
                 "sim.closing_waypoints",
+                2.0 * sim.closing_waypoints as f64 * sim.steps_per_waypoint as f64,
+                MAX_SIMULATION_STEPS,
                 format!(
-                    "{} waypoints of sim.steps_per_waypoint = {} ask for {} simulation steps, \
-                     more than {MAX_SIMULATION_STEPS} (with sim.dt = {:?} s)",
-                    sim.closing_waypoints,
-                    sim.steps_per_waypoint,
-                    count(closing_steps),
-                    sim.dt
+                    "{} waypoints of sim.steps_per_waypoint = {} (at sim.dt = {:?} s)",
+                    sim.closing_waypoints, sim.steps_per_waypoint, sim.dt
                 ),
-            );
-        }
-        // The pregrasp backs a fingertip out over at most three clearances.
-        let retreat_steps = 3.0 * pregrasp.clearance_mm / pregrasp.step_mm;
-        if retreat_steps > MAX_PREGRASP_STEPS {
-            return too_much(
+            ),
+            // The pregrasp backs a fingertip out over at most three clearances.
+            (
                 "pregrasp.step_mm",
+                3.0 * pregrasp.clearance_mm / pregrasp.step_mm,
+                MAX_PREGRASP_STEPS,
                 format!(
-                    "{:?} mm with pregrasp.clearance_mm = {:?} makes {} pregrasp steps, more than \
-                     {MAX_PREGRASP_STEPS}",
-                    pregrasp.step_mm,
-                    pregrasp.clearance_mm,
-                    count(retreat_steps)
+                    "{:?} mm with pregrasp.clearance_mm = {:?}",
+                    pregrasp.step_mm, pregrasp.clearance_mm
                 ),
-            );
-        }
-        let opening_steps = pregrasp.max_opening_rad / pregrasp.step_rad;
-        if opening_steps > MAX_PREGRASP_STEPS {
-            return too_much(
+            ),
+            (
                 "pregrasp.step_rad",
+                pregrasp.max_opening_rad / pregrasp.step_rad,
+                MAX_PREGRASP_STEPS,
                 format!(
-                    "{:?} rad with pregrasp.max_opening_rad = {:?} makes {} pregrasp steps, more \
-                     than {MAX_PREGRASP_STEPS}",
-                    pregrasp.step_rad,
-                    pregrasp.max_opening_rad,
-                    count(opening_steps)
+                    "{:?} rad with pregrasp.max_opening_rad = {:?}",
+                    pregrasp.step_rad, pregrasp.max_opening_rad
                 ),
-            );
+            ),
+        ];
+        for (field, steps, max, from) in step_counts {
+            if steps > max {
+                let steps =
+                    if steps < 1e12 { format!("{steps:.0}") } else { format!("{steps:.2e}") };
+                return too_much(field, format!("{from} makes {steps} steps, more than {max}"));
+            }
         }
         Ok(())
     }
