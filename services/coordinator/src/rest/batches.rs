@@ -25,14 +25,21 @@ pub fn parse_uuid(what: &str, id: &str) -> ApiResult<Uuid> {
     Uuid::parse_str(id).map_err(|_| ApiError::not_found(what, id))
 }
 
-/// The page size of `query` (`limit`, default [`DEFAULT_LIMIT`], capped by the store).
+/// The page size of `query` (`limit`, default [`DEFAULT_LIMIT`]): any positive integer, however
+/// many digits it has, capped at the store's [`read::MAX_PAGE_SIZE`].
 pub fn limit_of(query: &QueryPairs, default: u32) -> ApiResult<u32> {
-    let limit: Option<u32> = query.parsed("limit", "a positive integer")?;
-    match limit {
-        Some(0) => Err(ApiError::bad_request("query parameter `limit` must be at least 1")),
-        Some(n) => Ok(n.min(read::MAX_PAGE_SIZE)),
-        None => Ok(default),
+    let Some(value) = query.get("limit") else { return Ok(default) };
+    let digits = value.strip_prefix('+').unwrap_or(value);
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return Err(ApiError::bad_request(format!(
+            "query parameter `limit`: `{value}` is not a positive integer"
+        )));
     }
+    let significant = digits.trim_start_matches('0');
+    if significant.is_empty() {
+        return Err(ApiError::bad_request("query parameter `limit` must be at least 1"));
+    }
+    Ok(significant.parse::<u32>().map_or(read::MAX_PAGE_SIZE, |n| n.min(read::MAX_PAGE_SIZE)))
 }
 
 /// A batch summary as JSON.
@@ -180,4 +187,36 @@ pub async fn requeue(
     let requeued = ctx.store.requeue_dead(RequeueScope::Batch(id)).await?;
     tracing::info!(batch = %id, requeued, "dead jobs requeued");
     Ok(Json(json!({ "id": id, "requeued": requeued })))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limit(raw: &str) -> ApiResult<u32> {
+        limit_of(&QueryPairs::parse(Some(raw), &["limit"]).expect("parses"), DEFAULT_LIMIT)
+    }
+
+    #[test]
+    fn any_positive_page_size_is_accepted_and_capped() {
+        assert_eq!(limit_of(&QueryPairs::default(), 7).unwrap(), 7);
+        for (raw, expected) in [
+            ("limit=1", 1),
+            ("limit=007", 7),
+            ("limit=%2B5", 5),
+            ("limit=1000", read::MAX_PAGE_SIZE),
+            ("limit=1001", read::MAX_PAGE_SIZE),
+            ("limit=4294967296", read::MAX_PAGE_SIZE),
+            ("limit=99999999999999999999999999", read::MAX_PAGE_SIZE),
+        ] {
+            assert_eq!(limit(raw).unwrap(), expected, "{raw}");
+        }
+        for raw in
+            ["limit=0", "limit=000", "limit=-1", "limit=1.5", "limit=1e3", "limit=ten", "limit=%2B"]
+        {
+            let err = limit(raw).expect_err(raw);
+            assert_eq!(err.status, StatusCode::BAD_REQUEST, "{raw}");
+            assert!(err.message.contains("`limit`"), "{raw}: {}", err.message);
+        }
+    }
 }

@@ -138,3 +138,71 @@ impl From<StoreError> for ApiError {
 
 /// Result type of handlers.
 pub type ApiResult<T> = Result<T, ApiError>;
+
+/// The code of an error status that no handler chose (axum's own rejections).
+fn code_of(status: StatusCode) -> &'static str {
+    match status {
+        StatusCode::BAD_REQUEST => "bad_request",
+        StatusCode::UNAUTHORIZED => "unauthorized",
+        StatusCode::FORBIDDEN => "forbidden",
+        StatusCode::NOT_FOUND => "not_found",
+        StatusCode::METHOD_NOT_ALLOWED => "method_not_allowed",
+        StatusCode::CONFLICT => "conflict",
+        StatusCode::PAYLOAD_TOO_LARGE => "payload_too_large",
+        StatusCode::URI_TOO_LONG => "uri_too_long",
+        StatusCode::UNSUPPORTED_MEDIA_TYPE => "unsupported_media_type",
+        StatusCode::UNPROCESSABLE_ENTITY => "invalid_input",
+        StatusCode::SERVICE_UNAVAILABLE => "unavailable",
+        s if s.is_server_error() => "internal",
+        _ => "bad_request",
+    }
+}
+
+/// The longest body of a foreign error answer that is kept as its message, bytes.
+const FOREIGN_MESSAGE_BYTES: usize = 4096;
+
+/// Middleware: an error answer that is not in the API's shape — one of axum's own rejections (a
+/// path id that is not UTF-8 once decoded, a multipart body without a boundary, a method a route
+/// does not serve, all `text/plain` or empty) — is rewritten into it, keeping its status and
+/// headers (`Allow`, `Retry-After`, …), so that clients parse every error the same way.
+pub async fn in_error_shape(
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    let method = request.method().clone();
+    let path = request.uri().path().to_owned();
+    let response = next.run(request).await;
+    let status = response.status();
+    let is_json = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/json"));
+    if is_json || !(status.is_client_error() || status.is_server_error()) {
+        return response;
+    }
+    let (parts, body) = response.into_parts();
+    let text = axum::body::to_bytes(body, FOREIGN_MESSAGE_BYTES)
+        .await
+        .map(|b| String::from_utf8_lossy(&b).trim().to_owned())
+        .unwrap_or_default();
+    let message = if status == StatusCode::METHOD_NOT_ALLOWED {
+        // The route adds its `Allow` header outside this layer.
+        format!(
+            "`{path}` does not serve {method} (hint: the `Allow` header and GET /openapi.json list \
+             the methods it serves)"
+        )
+    } else if text.is_empty() {
+        status.canonical_reason().unwrap_or("error").to_owned()
+    } else {
+        text
+    };
+    let mut shaped = ApiError::new(status, code_of(status), message).into_response();
+    let own: Vec<header::HeaderName> = shaped.headers().keys().cloned().collect();
+    for (name, value) in &parts.headers {
+        if !own.contains(name) && name != header::CONTENT_LENGTH {
+            shaped.headers_mut().append(name.clone(), value.clone());
+        }
+    }
+    shaped
+}

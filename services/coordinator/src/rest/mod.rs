@@ -78,7 +78,8 @@ pub fn router_with(ctx: ApiContext) -> Router {
         .route("/metrics", get(health::metrics))
         .layer(DefaultBodyLimit::max(limit))
         .route_layer(axum::middleware::from_fn_with_state(ctx.clone(), metrics::observe));
-    api.merge(probes).with_state(ctx)
+    // Outermost of all: every error answer, axum's own rejections included, in the one shape.
+    api.merge(probes).layer(axum::middleware::from_fn(error::in_error_shape)).with_state(ctx)
 }
 
 async fn not_found(uri: axum::http::Uri) -> ApiError {

@@ -19,6 +19,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path as FsPath};
 
+use axum::extract::multipart::MultipartRejection;
 use axum::extract::{Multipart, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
@@ -369,9 +370,17 @@ const UPLOAD_RETRY_AFTER_SECS: u64 = 5;
 pub async fn create(
     State(ctx): State<ApiContext>,
     headers: HeaderMap,
-    mut multipart: Multipart,
+    multipart: Result<Multipart, MultipartRejection>,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     check(&ctx.config, &headers, Access::Operator)?;
+    // The token first: a request without it is a 401 whatever its body.
+    let mut multipart = multipart.map_err(|rejection| {
+        ApiError::bad_request(format!(
+            "the body is not a multipart/form-data upload: {} (hint: send the `manifest` and \
+             `file` fields as multipart/form-data, see docs/api.md)",
+            rejection.body_text()
+        ))
+    })?;
     // Held until the response: the body, its temporary files and the parse are this upload's.
     let upload = ctx.uploads.clone().try_acquire_owned().map_err(|_| {
         ApiError::unavailable(
