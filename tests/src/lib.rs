@@ -1,12 +1,14 @@
 //! End-to-end suites live in `tests/tests/*.rs`; this library holds their shared helpers:
 //! the `dexgrasp` binary's location, coordinator and worker processes, and polling with
-//! deadlines.
+//! deadlines, and the check of answers against the OpenAPI document ([`openapi`]).
 //!
 //! **Which binary.** `env!("CARGO_BIN_EXE_dexgrasp")` only exists inside the CLI's own package,
 //! so the suites look for the binary next to their own executable (`<target>/<profile>/dexgrasp`,
 //! the test binary being `<target>/<profile>/deps/…`), or take `DEXGRASP_BIN`. `scripts/test`
 //! builds it first (`cargo build -p dexgrasp-cli --bin dexgrasp`); a missing binary fails the
 //! suite with that hint.
+
+pub mod openapi;
 
 use std::io::{BufRead as _, BufReader};
 use std::net::SocketAddr;

@@ -10,7 +10,8 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
 
-use dexgrasp_coordinator::rest::{router_with, ApiContext, RestConfig, RestListener};
+use dexgrasp_coordinator::rest::{openapi, router_with, ApiContext, RestConfig, RestListener};
+use dexgrasp_e2e::openapi::ApiSchema;
 use dexgrasp_e2e::{busy_answer, SlowUpload};
 use dexgrasp_format::packed::PackedGrasp;
 use dexgrasp_format::{GraspRecord, Validation, Wrist};
@@ -92,6 +93,8 @@ struct App {
     server: tokio::task::JoinHandle<()>,
     /// The served context: its semaphores can be held to fill the server's places.
     ctx: ApiContext,
+    /// Every answer read through [`App::answer`] is checked against the OpenAPI document.
+    schema: Arc<ApiSchema>,
 }
 
 impl App {
@@ -114,7 +117,8 @@ impl App {
         let server = tokio::spawn(async move {
             axum::serve(listener, router).await.expect("serve");
         });
-        App { db, base, http: reqwest::Client::new(), store, server, ctx }
+        let schema = Arc::new(ApiSchema::with_reads_gated(openapi::reads_gated(&ctx.config)));
+        App { db, base, http: reqwest::Client::new(), store, server, ctx, schema }
     }
 
     async fn standard() -> App {
@@ -133,8 +137,23 @@ impl App {
 
     async fn get(&self, path: &str) -> (u16, Value) {
         let response = self.http.get(self.url(path)).send().await.expect("GET");
+        let (status, body) = self.answer("GET", response).await;
+        (status, serde_json::from_slice(&body).unwrap_or(Value::Null))
+    }
+
+    /// Reads `response` whole after checking that its status is documented for the request's
+    /// operation and its body matches the status's schema (`dexgrasp_e2e::openapi`).
+    async fn answer(&self, method: &str, response: reqwest::Response) -> (u16, Vec<u8>) {
         let status = response.status().as_u16();
-        (status, response.json().await.unwrap_or(Value::Null))
+        let url = response.url().to_string();
+        let content_type = response
+            .headers()
+            .get(reqwest::header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .map(str::to_owned);
+        let body = response.bytes().await.expect("the body").to_vec();
+        self.schema.check(method, &url, status, content_type.as_deref(), &body);
+        (status, body)
     }
 
     async fn upload(
@@ -165,8 +184,8 @@ impl App {
             request = request.bearer_auth(token);
         }
         let response = request.send().await.expect("POST /v1/batches");
-        let status = response.status().as_u16();
-        (status, response.json().await.unwrap_or(Value::Null))
+        let (status, body) = self.answer("POST", response).await;
+        (status, serde_json::from_slice(&body).unwrap_or(Value::Null))
     }
 
     async fn upload_two_objects(&self, name: &str) -> Value {
@@ -555,7 +574,8 @@ async fn stats_agree_with_rows_and_export_matches_the_query() {
     let response = app.http.get(app.url(&format!("/v1/export?{query}"))).send().await.unwrap();
     assert_eq!(response.status(), 200);
     assert_eq!(response.headers()["content-type"], "application/x-ndjson");
-    let text = response.text().await.unwrap();
+    let (_, body) = app.answer("GET", response).await;
+    let text = String::from_utf8(body).expect("UTF-8 lines");
     let lines: Vec<Value> =
         text.lines().map(|l| serde_json::from_str(l).expect("JSON line")).collect();
     for line in &lines {
@@ -626,7 +646,7 @@ async fn missing_or_wrong_token_is_401_and_stores_nothing() {
     assert_eq!(status, 401);
     for token in [READER, OPERATOR] {
         let r = app.http.get(app.url("/v1/grasps")).bearer_auth(token).send().await.unwrap();
-        assert_eq!(r.status(), 200);
+        assert_eq!(app.answer("GET", r).await.0, 200);
     }
     let (status, _) = app.get("/healthz").await;
     assert_eq!(status, 200, "probes need no token");
@@ -998,14 +1018,17 @@ async fn batch_progress_objects_mesh_cancel_and_requeue() {
         async move { http.post(path).bearer_auth(OPERATOR).send().await.unwrap() }
     };
     let r = cancel(app.url(&format!("/v1/batches/{id}/cancel"))).await;
-    assert_eq!(r.status(), 200);
+    let (status, body) = app.answer("POST", r).await;
+    assert_eq!(status, 200);
+    let cancelled: Value = serde_json::from_slice(&body).expect("JSON");
+    assert_eq!(cancelled["state"], "cancelled");
     let (_, progress) = app.get(&format!("/v1/batches/{id}")).await;
     assert_eq!(progress["state"], "cancelled");
     assert_eq!(progress["jobs"]["cancelled"], 2);
     let r = cancel(app.url(&format!("/v1/batches/{id}/requeue"))).await;
-    assert_eq!(r.status(), 409);
+    assert_eq!(app.answer("POST", r).await.0, 409);
     let r = app.http.post(app.url(&format!("/v1/batches/{id}/cancel"))).send().await.unwrap();
-    assert_eq!(r.status(), 401);
+    assert_eq!(app.answer("POST", r).await.0, 401);
 
     let (status, listing) = app.get("/v1/batches?limit=1").await;
     assert_eq!(status, 200);
@@ -1284,8 +1307,7 @@ async fn hostile_reads_are_answered_200_or_a_4xx_in_the_error_shape() {
             .collect();
         let url = format!("{}{path}?{}", app.base, query.join("&"));
         let response = app.http.get(&url).send().await.unwrap_or_else(|e| panic!("{url}: {e}"));
-        let status = response.status().as_u16();
-        let body = response.bytes().await.unwrap_or_else(|e| panic!("{url}: body: {e}"));
+        let (status, body) = app.answer("GET", response).await;
         let shown = || {
             format!(
                 "case {case}: GET {url} → {status} {}",
@@ -1309,11 +1331,111 @@ async fn hostile_reads_are_answered_200_or_a_4xx_in_the_error_shape() {
     app.finish().await;
 }
 
+/// Answers that no handler writes, axum's own rejections, are in the error shape too: a method a
+/// route does not serve (405, with `Allow`), a path id that is not UTF-8 once decoded, an upload
+/// that is not multipart (after the token check: without the token it is a 401); and empty or
+/// repeated parameters are refused rather than read as "no filter" or "the last one wins".
+/// Nothing is stored by any of them.
+#[tokio::test]
+async fn answers_no_handler_writes_are_in_the_error_shape_too() {
+    let app = App::standard().await;
+    let batch = app.upload_two_objects("shapes").await;
+    app.ingest(&batch, 12).await;
+    let before = app.stored_counts().await;
+    let send = |method: &str, path: &str, token: Option<&str>, body: Option<&str>| {
+        let method = reqwest::Method::from_bytes(method.as_bytes()).expect("a method");
+        let mut request = app.http.request(method, app.url(path));
+        if let Some(token) = token {
+            request = request.bearer_auth(token);
+        }
+        if let Some(body) = body {
+            request = request.header("content-type", "text/plain").body(body.to_owned());
+        }
+        request.send()
+    };
+    let error_of = |body: &[u8]| -> (String, String) {
+        let body: Value = serde_json::from_slice(body).expect("JSON");
+        let text = |k: &str| body["error"][k].as_str().unwrap_or_default().to_owned();
+        (text("code"), text("message"))
+    };
+    for (method, path, allowed) in [
+        ("DELETE", "/v1/grasps", "GET"),
+        ("PUT", "/v1/batches", "POST"),
+        ("PATCH", "/healthz", "GET"),
+        ("DELETE", "/v1/objects/x", "GET"),
+        ("GET", "/v1/batches/x/cancel", "POST"),
+    ] {
+        let response = send(method, path, Some(OPERATOR), None).await.expect("answered");
+        let allow = response.headers().get("allow").map(|v| v.to_str().unwrap().to_owned());
+        let (status, body) = app.answer(method, response).await;
+        assert_eq!(status, 405, "{method} {path}");
+        assert!(
+            allow.as_deref().is_some_and(|a| a.contains(allowed)),
+            "{method} {path}: {allow:?}"
+        );
+        let (code, message) = error_of(&body);
+        assert_eq!(code, "method_not_allowed", "{method} {path}");
+        assert!(message.contains(path) && message.contains(method), "{message}");
+    }
+    for (method, path) in [
+        ("GET", "/v1/objects/%ff"),
+        ("GET", "/v1/grasps/%ff%fe"),
+        ("POST", "/v1/batches/%c3/cancel"),
+    ] {
+        let response = send(method, path, Some(OPERATOR), None).await.expect("answered");
+        let (status, body) = app.answer(method, response).await;
+        assert_eq!(status, 400, "{method} {path}");
+        let (code, message) = error_of(&body);
+        assert_eq!(code, "bad_request", "{method} {path}");
+        assert!(message.contains("UTF-8"), "{method} {path}: {message}");
+    }
+    for (token, status, code, says) in [
+        (Some(OPERATOR), 400, "bad_request", "multipart"),
+        (None, 401, "unauthorized", "operator token"),
+    ] {
+        let response = send("POST", "/v1/batches", token, Some("objects")).await.expect("answered");
+        let (got, body) = app.answer("POST", response).await;
+        assert_eq!(got, status, "{token:?}");
+        let (got_code, message) = error_of(&body);
+        assert_eq!(got_code, code);
+        assert!(message.contains(says), "{message}");
+    }
+    for (query, says) in [
+        ("object=", "`object` is empty"),
+        ("category=%20", "`category` is empty"),
+        ("style=wrap&style=pinch", "`style` is given more than once"),
+        ("limit=5&limit=6", "`limit` is given more than once"),
+    ] {
+        let (status, body) = app.get(&format!("/v1/grasps?{query}")).await;
+        assert_eq!(status, 400, "{query}: {body}");
+        let message = body["error"]["message"].as_str().unwrap_or_default();
+        assert!(message.contains(says), "{query}: {message}");
+    }
+    // What may repeat does, and a page size of any length is capped rather than refused.
+    let (status, page) = app.get("/v1/grasps?finger=thumb&finger=index").await;
+    assert_eq!(status, 200, "{page}");
+    let (status, page) = app.get("/v1/grasps?limit=100000000000000000000").await;
+    assert_eq!(status, 200, "{page}");
+    assert_eq!(page["items"].as_array().map(Vec::len), Some(24), "every grasp on one page");
+    assert_eq!(app.stored_counts().await, before, "nothing stored");
+    app.finish().await;
+}
+
 #[tokio::test]
 async fn openapi_lists_every_route_and_every_listed_route_is_served() {
     let app = App::standard().await;
     let (status, doc) = app.get("/openapi.json").await;
     assert_eq!(status, 200);
+    assert_eq!(&doc, app.schema.document(), "answers are checked against the served document");
+    // Reads are public here: no read operation asks for a token or lists a 401; a coordinator
+    // with a read token documents both.
+    let grasps = &doc["paths"]["/v1/grasps"]["get"];
+    assert!(grasps.get("security").is_none() && grasps["responses"].get("401").is_none());
+    let gated = ApiSchema::with_reads_gated(true);
+    let grasps = &gated.document()["paths"]["/v1/grasps"]["get"];
+    assert!(grasps["security"].is_array() && grasps["responses"]["401"].is_object());
+    let upload = &doc["paths"]["/v1/batches"]["post"];
+    assert!(upload["security"].is_array() && upload["responses"]["401"].is_object());
     let documented: BTreeSet<String> = doc["paths"].as_object().unwrap().keys().cloned().collect();
 
     // The routes the router serves, read from its source (independent of the document).
@@ -1338,7 +1460,8 @@ async fn openapi_lists_every_route_and_every_listed_route_is_served() {
                 other => panic!("unexpected method {other}"),
             };
             let response = request.send().await.unwrap();
-            let body: Value = response.json().await.unwrap_or(Value::Null);
+            let (_, body) = app.answer(method, response).await;
+            let body: Value = serde_json::from_slice(&body).unwrap_or(Value::Null);
             let message = body["error"]["message"].as_str().unwrap_or("");
             assert!(!message.starts_with("no route"), "{method} {path} is not routed");
         }
@@ -1394,16 +1517,28 @@ async fn an_upload_of_two_example_objects_completes_through_real_workers() {
         .await
         .expect("POST /v1/batches");
     assert_eq!(response.status(), 201);
-    let batch: Value = response.json().await.unwrap();
+    // Real prepared objects, records and progress: each answer is checked against the API's
+    // document as well as read.
+    let schema = Arc::new(ApiSchema::new());
+    let checked = |method: &'static str, response: reqwest::Response| {
+        let schema = schema.clone();
+        async move {
+            let (status, url) = (response.status().as_u16(), response.url().to_string());
+            let body = response.bytes().await.expect("the body");
+            schema.check(method, &url, status, Some("application/json"), &body);
+            serde_json::from_slice::<Value>(&body).expect("JSON body")
+        }
+    };
+    let batch = checked("POST", response).await;
     let id = batch["id"].as_str().unwrap().to_owned();
     let _worker = WorkerProcess::spawn(&coordinator.grpc_url(), "api-worker", 2, TOKEN, 5.0);
 
     let get = |path: String| {
-        let (http, base) = (http.clone(), base.clone());
+        let (http, base, checked) = (http.clone(), base.clone(), &checked);
         async move {
             let response = http.get(format!("{base}{path}")).send().await.expect("GET");
             assert_eq!(response.status(), 200, "{path}");
-            response.json::<Value>().await.expect("JSON body")
+            checked("GET", response).await
         }
     };
     let progress = eventually("the batch to finish", Duration::from_secs(120), || {

@@ -35,7 +35,7 @@ pub fn check(config: &RestConfig, headers: &HeaderMap, access: Access) -> Result
     };
     match access {
         Access::Read => {
-            let gated = config.read_token.as_ref().is_some_and(|t| !t.is_empty());
+            let gated = super::openapi::reads_gated(config);
             if !gated || is(&config.read_token) || is(&config.operator_token) {
                 return Ok(());
             }
