@@ -384,67 +384,52 @@ fn operation_id(method: &str, path: &str) -> String {
     format!("{method}{}", path.replace(['/', '{', '}', '.'], "_"))
 }
 
-/// OpenAPI links: where an id in a success body leads (`from` operation, link name, `to`
-/// operation's method and path, the `id` parameter's runtime expression), so that clients and
-/// stateful testers can follow them.
-const LINKS: &[(&str, &str, &str, &str, &str, &str)] = &[
-    ("post /v1/batches", "GetBatch", "get", "/v1/batches/{id}", "id", "$response.body#/id"),
-    (
-        "post /v1/batches",
-        "CancelBatch",
-        "post",
-        "/v1/batches/{id}/cancel",
-        "id",
-        "$response.body#/id",
-    ),
-    (
-        "post /v1/batches",
-        "RequeueBatch",
-        "post",
-        "/v1/batches/{id}/requeue",
-        "id",
-        "$response.body#/id",
-    ),
-    (
-        "post /v1/batches",
-        "GetObject",
-        "get",
-        "/v1/objects/{id}",
-        "id",
-        "$response.body#/objects/0/id",
-    ),
-    ("get /v1/batches", "GetBatch", "get", "/v1/batches/{id}", "id", "$response.body#/items/0/id"),
-    ("get /v1/batches", "BatchStats", "get", "/v1/stats", "batch", "$response.body#/items/0/id"),
-    ("get /v1/objects", "GetObject", "get", "/v1/objects/{id}", "id", "$response.body#/items/0/id"),
-    (
-        "get /v1/objects",
-        "GetObjectMesh",
-        "get",
-        "/v1/objects/{id}/mesh",
-        "id",
-        "$response.body#/items/0/id",
-    ),
-    ("get /v1/objects/{id}", "ObjectGrasps", "get", "/v1/grasps", "object", "$response.body#/id"),
-    ("get /v1/grasps", "GetGrasp", "get", "/v1/grasps/{id}", "id", "$response.body#/items/0/id"),
-    (
-        "get /v1/grasps/{id}",
-        "GetObject",
-        "get",
-        "/v1/objects/{id}",
-        "id",
-        "$response.body#/object_id",
-    ),
+/// An OpenAPI link: the success body of operation `from` (`"method path"`) holds, at the JSON
+/// pointer `pointer`, the value of parameter `parameter` of operation `to`, so that clients and
+/// stateful testers can follow it.
+struct Link {
+    from: &'static str,
+    name: &'static str,
+    to: &'static str,
+    parameter: &'static str,
+    pointer: &'static str,
+}
+
+const fn link(
+    from: &'static str,
+    name: &'static str,
+    to: &'static str,
+    parameter: &'static str,
+    pointer: &'static str,
+) -> Link {
+    Link { from, name, to, parameter, pointer }
+}
+
+const LINKS: &[Link] = &[
+    link("post /v1/batches", "GetBatch", "get /v1/batches/{id}", "id", "/id"),
+    link("post /v1/batches", "CancelBatch", "post /v1/batches/{id}/cancel", "id", "/id"),
+    link("post /v1/batches", "RequeueBatch", "post /v1/batches/{id}/requeue", "id", "/id"),
+    link("post /v1/batches", "GetObject", "get /v1/objects/{id}", "id", "/objects/0/id"),
+    link("get /v1/batches", "GetBatch", "get /v1/batches/{id}", "id", "/items/0/id"),
+    link("get /v1/batches", "BatchStats", "get /v1/stats", "batch", "/items/0/id"),
+    link("get /v1/objects", "GetObject", "get /v1/objects/{id}", "id", "/items/0/id"),
+    link("get /v1/objects", "GetObjectMesh", "get /v1/objects/{id}/mesh", "id", "/items/0/id"),
+    link("get /v1/objects/{id}", "ObjectGrasps", "get /v1/grasps", "object", "/id"),
+    link("get /v1/grasps", "GetGrasp", "get /v1/grasps/{id}", "id", "/items/0/id"),
+    link("get /v1/grasps/{id}", "GetObject", "get /v1/objects/{id}", "id", "/object_id"),
 ];
 
 fn links_of(op: &Operation) -> Option<Value> {
     let from = format!("{} {}", op.method, op.path);
     let links: Map<String, Value> = LINKS
         .iter()
-        .filter(|link| link.0 == from)
-        .map(|&(_, name, method, path, parameter, expression)| {
-            let link = json!({ "operationId": operation_id(method, path),
-                               "parameters": { parameter: expression } });
-            (name.to_owned(), link)
+        .filter(|link| link.from == from)
+        .map(|link| {
+            let (method, path) = link.to.split_once(' ').unwrap_or(("get", link.to));
+            let expression = format!("$response.body#{}", link.pointer);
+            let value = json!({ "operationId": operation_id(method, path),
+                                "parameters": { link.parameter: expression } });
+            (link.name.to_owned(), value)
         })
         .collect();
     (!links.is_empty()).then_some(Value::Object(links))
