@@ -197,6 +197,60 @@ mod tests {
         assert_eq!(path_of("/v1/stats?batch=x"), "/v1/stats");
     }
 
+    /// A manifest the document refuses is one the server refuses (it does not parse, or its
+    /// options do not resolve), and the valid ones pass both.
+    #[test]
+    fn manifests_the_schema_refuses_the_server_refuses() {
+        use dexgrasp_coordinator::rest::upload::BatchManifest;
+        let schema = ApiSchema::new();
+        let validator = schema.validator("#/components/schemas/BatchManifest");
+        let server_accepts = |manifest: &Value| {
+            serde_json::from_value::<BatchManifest>(manifest.clone())
+                .is_ok_and(|m| m.options.resolve().is_ok())
+        };
+        let object = json!({"name": "mug", "mesh": "mug.obj"});
+        let valid = [
+            json!({"objects": [object]}),
+            json!({"name": "b", "objects": [object, {"name": "cup", "mesh": "cup.glb",
+                   "category": "cup", "face_labels": "l.json", "part_names": "p.json",
+                   "real_size": 0.12, "labels_checksum": null, "single_part": null}]}),
+            json!({"options": {"styles": ["wrap"], "inits_per_part": 64, "shard_size": 8,
+                   "seed": 9223372036854775807u64, "priority": -3, "max_attempts": 2,
+                   "config": {"synth": {"optim": {"iterations": 10}}}}, "objects": []}),
+            json!({"options": {"styles": null, "seed": null, "config": null}, "objects": [object]}),
+        ];
+        for manifest in &valid {
+            assert!(validator.is_valid(manifest), "the schema refuses {manifest}");
+            assert!(server_accepts(manifest), "the server refuses {manifest}");
+        }
+        let invalid = [
+            json!({}),
+            json!({"objects": [object], "colour": "red"}),
+            json!({"objects": [{"name": "mug"}]}),
+            json!({"objects": [{"name": "mug", "mesh": "m.obj", "texture": "t.png"}]}),
+            json!({"objects": [{"name": 3, "mesh": "m.obj"}]}),
+            json!({"objects": {"name": "mug", "mesh": "m.obj"}}),
+            json!({"name": null, "objects": []}),
+            json!({"options": null, "objects": []}),
+            json!({"options": {"styles": ["grip"]}, "objects": []}),
+            json!({"options": {"seed": -1}, "objects": []}),
+            json!({"options": {"seed": 1e20}, "objects": []}),
+            json!({"options": {"seed": 9223372036854775808u64}, "objects": []}),
+            json!({"options": {"styles": []}, "objects": []}),
+            json!({"options": {"shard_size": 0}, "objects": []}),
+            json!({"options": {"inits_per_part": 4294967296u64}, "objects": []}),
+            json!({"options": {"priority": 2147483648u64}, "objects": []}),
+            json!({"options": {"inits_per_part": 1.5}, "objects": []}),
+            json!({"options": {"shards": 4}, "objects": []}),
+            json!({"options": {"config": "fast"}, "objects": []}),
+            json!({"objects": [{"name": "mug", "mesh": "m.obj", "real_size": "big"}]}),
+        ];
+        for manifest in &invalid {
+            assert!(!validator.is_valid(manifest), "the schema accepts {manifest}");
+            assert!(!server_accepts(manifest), "the server accepts {manifest}");
+        }
+    }
+
     #[test]
     fn bodies_that_break_the_schema_are_caught() {
         let schema = ApiSchema::new();

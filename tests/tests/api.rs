@@ -185,6 +185,11 @@ impl App {
         }
         let response = request.send().await.expect("POST /v1/batches");
         let (status, body) = self.answer("POST", response).await;
+        if status == 201 {
+            // What the server accepts, the document describes.
+            let manifest = serde_json::from_str(manifest).expect("an accepted manifest is JSON");
+            self.schema.assert_matches("BatchManifest", &manifest, "an accepted manifest");
+        }
         (status, serde_json::from_slice(&body).unwrap_or(Value::Null))
     }
 

@@ -498,8 +498,10 @@ pub fn document(reads_gated: bool) -> Value {
         if op.method == "post" && op.path == "/v1/batches" {
             operation["requestBody"] = json!({ "required": true, "content": { "multipart/form-data": {
                 "schema": { "type": "object", "required": ["manifest"], "properties": {
-                    "manifest": { "type": "string", "description": "the batch manifest (JSON), see docs/api.md" },
-                    "file": { "type": "array", "items": { "type": "string", "format": "binary" } } } } } } });
+                    "manifest": schema_ref("BatchManifest"),
+                    "file": { "type": "array", "items": { "type": "string", "format": "binary" } } } },
+                "encoding": { "manifest": { "contentType": JSON },
+                              "file": { "contentType": "application/octet-stream" } } } } });
         }
         let entry = paths.entry(op.path.to_owned()).or_insert_with(|| json!({}));
         entry[op.method] = operation;
@@ -654,10 +656,45 @@ pub fn schemas() -> Value {
                     "wrist": schema_ref("Wrist"), "joints": by_name, "energy": by_name,
                     "config_hash": text, "validation": schema_ref("Validation") })),
         "GraspPage": page("Grasp"),
+        "BatchManifest": manifest_schema(),
         "Stats": closed(&["batch", "objects", "categories", "parts", "grasps", "styles"], json!({
             "batch": nullable(uuid.clone()), "objects": count, "categories": count, "parts": count,
             "grasps": count, "styles": { "type": "array", "items": style_row } })),
     })
+}
+
+/// The upload's `manifest` field (`rest::upload::BatchManifest`): what parses, with the ranges
+/// `ManifestOptions::resolve` checks one field at a time; what needs more than one field or the
+/// files (a split into more than 10 000 shards, a configuration out of range, a file the upload
+/// does not carry) is the documented 400s and 422s. Every optional field may also be `null`.
+fn manifest_schema() -> Value {
+    let or_null = |t: &str| json!([t, "null"]);
+    let count = json!({ "type": or_null("integer"), "minimum": 1, "maximum": u32::MAX });
+    let text = json!({ "type": or_null("string") });
+    let options = closed(
+        &[],
+        json!({
+            "styles": { "type": or_null("array"), "minItems": 1,
+                        "items": { "type": "string", "enum": ["wrap", "pinch"] } },
+            "inits_per_part": count, "shard_size": count, "max_attempts": count,
+            "seed": { "type": or_null("integer"), "minimum": 0, "maximum": i64::MAX },
+            "priority": { "type": or_null("integer"), "minimum": i32::MIN, "maximum": i32::MAX },
+            "config": { "type": or_null("object") },
+        }),
+    );
+    let object = closed(
+        &["name", "mesh"],
+        json!({
+            "name": { "type": "string" }, "mesh": { "type": "string" },
+            "category": text, "face_labels": text, "part_names": text,
+            "real_size": { "type": or_null("number") }, "labels_checksum": text, "single_part": text,
+        }),
+    );
+    closed(
+        &["objects"],
+        json!({ "name": { "type": "string" }, "options": options,
+                "objects": { "type": "array", "items": object } }),
+    )
 }
 
 /// `GET /openapi.json`: the document of this coordinator's configuration.

@@ -116,7 +116,9 @@ impl ManifestObject {
 const STYLES: [&str; 2] = ["wrap", "pinch"];
 
 impl ManifestOptions {
-    fn resolve(self) -> ApiResult<BatchOptions> {
+    /// The batch options with defaults filled in, or the 400 an upload with them gets (styles,
+    /// the shard split, the pipeline configuration in every section).
+    pub fn resolve(self) -> ApiResult<BatchOptions> {
         let defaults = BatchOptions::default();
         let options = BatchOptions {
             styles: self.styles.unwrap_or(defaults.styles),
