@@ -84,6 +84,20 @@ impl ApiSchema {
         );
     }
 
+    /// Reads `response` whole after checking it ([`Self::check`]) as the answer to `method`.
+    pub async fn read(&self, method: &str, response: reqwest::Response) -> (u16, Vec<u8>) {
+        let status = response.status().as_u16();
+        let url = response.url().to_string();
+        let content_type = response
+            .headers()
+            .get(reqwest::header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .map(str::to_owned);
+        let body = response.bytes().await.expect("the body").to_vec();
+        self.check(method, &url, status, content_type.as_deref(), &body);
+        (status, body)
+    }
+
     /// Panics unless `status` is documented for `method url` and `body` matches its schema.
     /// `url` may be a whole URL or a path with a query string.
     pub fn check(

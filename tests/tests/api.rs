@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
 
-use dexgrasp_coordinator::rest::{openapi, router_with, ApiContext, RestConfig, RestListener};
+use dexgrasp_coordinator::rest::{router_with, ApiContext, RestConfig, RestListener};
 use dexgrasp_e2e::openapi::ApiSchema;
 use dexgrasp_e2e::{busy_answer, SlowUpload};
 use dexgrasp_format::packed::PackedGrasp;
@@ -117,7 +117,7 @@ impl App {
         let server = tokio::spawn(async move {
             axum::serve(listener, router).await.expect("serve");
         });
-        let schema = Arc::new(ApiSchema::with_reads_gated(openapi::reads_gated(&ctx.config)));
+        let schema = Arc::new(ApiSchema::with_reads_gated(ctx.config.reads_gated()));
         App { db, base, http: reqwest::Client::new(), store, server, ctx, schema }
     }
 
@@ -144,16 +144,7 @@ impl App {
     /// Reads `response` whole after checking that its status is documented for the request's
     /// operation and its body matches the status's schema (`dexgrasp_e2e::openapi`).
     async fn answer(&self, method: &str, response: reqwest::Response) -> (u16, Vec<u8>) {
-        let status = response.status().as_u16();
-        let url = response.url().to_string();
-        let content_type = response
-            .headers()
-            .get(reqwest::header::CONTENT_TYPE)
-            .and_then(|v| v.to_str().ok())
-            .map(str::to_owned);
-        let body = response.bytes().await.expect("the body").to_vec();
-        self.schema.check(method, &url, status, content_type.as_deref(), &body);
-        (status, body)
+        self.schema.read(method, response).await
     }
 
     async fn upload(
@@ -1528,9 +1519,7 @@ async fn an_upload_of_two_example_objects_completes_through_real_workers() {
     let checked = |method: &'static str, response: reqwest::Response| {
         let schema = schema.clone();
         async move {
-            let (status, url) = (response.status().as_u16(), response.url().to_string());
-            let body = response.bytes().await.expect("the body");
-            schema.check(method, &url, status, Some("application/json"), &body);
+            let (_, body) = schema.read(method, response).await;
             serde_json::from_slice::<Value>(&body).expect("JSON body")
         }
     };

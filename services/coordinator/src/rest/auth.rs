@@ -35,8 +35,7 @@ pub fn check(config: &RestConfig, headers: &HeaderMap, access: Access) -> Result
     };
     match access {
         Access::Read => {
-            let gated = super::openapi::reads_gated(config);
-            if !gated || is(&config.read_token) || is(&config.operator_token) {
+            if !config.reads_gated() || is(&config.read_token) || is(&config.operator_token) {
                 return Ok(());
             }
             Err(unauthorized(given.is_some(), "a read token"))

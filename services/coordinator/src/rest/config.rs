@@ -42,6 +42,13 @@ pub struct RestConfig {
     pub export_chunk: u32,
 }
 
+impl RestConfig {
+    /// Whether reads need a token (a non-empty read token is set); otherwise they are public.
+    pub fn reads_gated(&self) -> bool {
+        self.read_token.as_ref().is_some_and(|t| !t.is_empty())
+    }
+}
+
 impl Default for RestConfig {
     fn default() -> Self {
         Self {

@@ -8,9 +8,9 @@
 
 use axum::extract::State;
 use axum::Json;
+use dexgrasp_hand::{Finger, Style};
 use serde_json::{json, Map, Value};
 
-use super::config::RestConfig;
 use super::context::ApiContext;
 
 /// Who may call an operation.
@@ -57,10 +57,10 @@ impl Kind {
             Kind::PageSize => json!({
                 "type": "integer", "minimum": 1, "default": super::grasps::DEFAULT_LIMIT,
             }),
-            Kind::Style => json!({ "type": "string", "enum": ["wrap", "pinch"] }),
+            Kind::Style => json!({ "type": "string", "enum": styles() }),
             Kind::Fingers => json!({
                 "type": "array",
-                "items": { "type": "string", "enum": FINGERS },
+                "items": { "type": "string", "enum": fingers() },
             }),
             Kind::Number => json!({ "type": "number" }),
             Kind::Boolean => json!({ "type": "boolean" }),
@@ -68,8 +68,15 @@ impl Kind {
     }
 }
 
-/// The finger names of the `finger` filter and of `contact_fingers`.
-const FINGERS: [&str; 6] = ["thumb", "index", "middle", "ring", "little", "palm"];
+/// The finger names of the `finger` filter and of `contact_fingers`, as the hand crate has them.
+fn fingers() -> [&'static str; 6] {
+    Finger::ALL.map(Finger::as_str)
+}
+
+/// The grasp styles, as the hand crate has them.
+fn styles() -> [&'static str; 2] {
+    Style::ALL.map(Style::as_str)
+}
 
 /// One query parameter.
 #[derive(Debug, Clone, Copy)]
@@ -459,11 +466,6 @@ fn parameters(op: &Operation) -> Vec<Value> {
     out
 }
 
-/// Whether `config` gates reads behind a token (what [`document`] takes).
-pub fn reads_gated(config: &RestConfig) -> bool {
-    config.read_token.as_ref().is_some_and(|t| !t.is_empty())
-}
-
 /// The OpenAPI document of a coordinator whose reads are public or, when `reads_gated`, need
 /// the read (or operator) token.
 pub fn document(reads_gated: bool) -> Value {
@@ -643,7 +645,7 @@ pub fn schemas() -> Value {
                     "pen_mm": number, "spen_mm": number,
                     "gravity": { "type": "object", "additionalProperties": schema_ref("GravityResult") },
                     "q1": number,
-                    "contact_fingers": { "type": "array", "items": { "enum": FINGERS } },
+                    "contact_fingers": { "type": "array", "items": { "enum": fingers() } },
                     "touches_part": { "type": "boolean" }, "grasps_part": { "type": "boolean" },
                     "caption": text, "pregrasp": by_name, "squeeze": by_name })),
         "Grasp": closed(
@@ -675,7 +677,7 @@ fn manifest_schema() -> Value {
         &[],
         json!({
             "styles": { "type": or_null("array"), "minItems": 1,
-                        "items": { "type": "string", "enum": ["wrap", "pinch"] } },
+                        "items": { "type": "string", "enum": styles() } },
             "inits_per_part": count, "shard_size": count, "max_attempts": count,
             "seed": { "type": or_null("integer"), "minimum": 0, "maximum": i64::MAX },
             "priority": { "type": or_null("integer"), "minimum": i32::MIN, "maximum": i32::MAX },
@@ -699,7 +701,7 @@ fn manifest_schema() -> Value {
 
 /// `GET /openapi.json`: the document of this coordinator's configuration.
 pub async fn serve(State(ctx): State<ApiContext>) -> Json<Value> {
-    Json(document(reads_gated(&ctx.config)))
+    Json(document(ctx.config.reads_gated()))
 }
 
 #[cfg(test)]
@@ -767,7 +769,7 @@ mod tests {
         assert_eq!(parameter("/v1/grasps/{id}", "id")["type"], "integer");
         assert_eq!(parameter("/v1/objects/{id}", "id")["format"], "uuid");
         assert_eq!(parameter("/v1/grasps", "style")["enum"], json!(["wrap", "pinch"]));
-        assert_eq!(parameter("/v1/grasps", "finger")["items"]["enum"], json!(FINGERS));
+        assert_eq!(parameter("/v1/grasps", "finger")["items"]["enum"], json!(fingers()));
         assert_eq!(parameter("/v1/grasps", "limit")["minimum"], 1);
         assert_eq!(parameter("/v1/grasps", "valid")["type"], "boolean");
     }

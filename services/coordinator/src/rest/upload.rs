@@ -23,6 +23,7 @@ use axum::extract::multipart::MultipartRejection;
 use axum::extract::{Multipart, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::Json;
+use dexgrasp_hand::Style;
 use dexgrasp_pipeline::prepare::{check_shards, load_uploaded, UploadedParts};
 use dexgrasp_pipeline::PipelineConfig;
 use dexgrasp_store::BatchOptions;
@@ -113,8 +114,6 @@ impl ManifestObject {
     }
 }
 
-const STYLES: [&str; 2] = ["wrap", "pinch"];
-
 impl ManifestOptions {
     /// The batch options with defaults filled in, or the 400 an upload with them gets (styles,
     /// the shard split, the pipeline configuration in every section).
@@ -133,8 +132,9 @@ impl ManifestOptions {
         if options.styles.is_empty() {
             return Err(bad("`styles` must name at least one style".into()));
         }
-        if let Some(s) = options.styles.iter().find(|s| !STYLES.contains(&s.as_str())) {
-            return Err(bad(format!("unknown style `{s}` (hint: use {})", STYLES.join(" or "))));
+        let styles = Style::ALL.map(Style::as_str);
+        if let Some(s) = options.styles.iter().find(|s| !styles.contains(&s.as_str())) {
+            return Err(bad(format!("unknown style `{s}` (hint: use {})", styles.join(" or "))));
         }
         if options.inits_per_part == 0 || options.shard_size == 0 || options.max_attempts == 0 {
             return Err(
