@@ -32,6 +32,8 @@ enum Command {
     Synth(cmd::synth::Args),
     /// Validate candidate grasps physically; write metrics and captions.
     Validate(cmd::validate::Args),
+    /// Find an object's stable poses on a table and render RGB-D views and point clouds of them.
+    Tabletop(cmd::tabletop::Args),
     /// Time synthesis and validation on the built-in example objects.
     Bench(cmd::bench::Args),
     /// Run the coordinator (scheduler, worker gRPC, REST API).
@@ -56,6 +58,7 @@ fn main() -> std::process::ExitCode {
         Command::Hand(args) => cmd::hand::run(args),
         Command::Synth(args) => cmd::synth::run(args),
         Command::Validate(args) => cmd::validate::run(args),
+        Command::Tabletop(args) => cmd::tabletop::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Coordinator(args) => cmd::coordinator::run(args),
         Command::Worker(args) => cmd::worker::run(args),

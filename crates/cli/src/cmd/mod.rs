@@ -9,6 +9,7 @@ pub mod inspect;
 pub mod status;
 pub mod submit;
 pub mod synth;
+pub mod tabletop;
 pub mod validate;
 pub mod worker;
 

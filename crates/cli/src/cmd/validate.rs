@@ -145,7 +145,7 @@ pub fn print_report(validated: &Validated, out: &Path) {
     );
 }
 
-fn read_records(path: &Path) -> anyhow::Result<Vec<GraspRecord>> {
+pub(crate) fn read_records(path: &Path) -> anyhow::Result<Vec<GraspRecord>> {
     let file = File::open(path)
         .with_context(|| format!("cannot read grasps {} (hint: check the path)", path.display()))?;
     let mut records = Vec::new();
