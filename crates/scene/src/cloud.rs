@@ -1,8 +1,7 @@
 //! A view's point cloud: the pixels that see the object (and, optionally, the table),
 //! back-projected from their depth into the table's frame, sampled down to a fixed count.
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use serde::Serialize;
 
 use crate::camera::Camera;
@@ -55,11 +54,7 @@ pub fn point_cloud(
         .collect();
     if pixels.len() > count {
         // A partial Fisher–Yates shuffle: the first `count` are a uniform sample.
-        let mut key = [0u8; 32];
-        key[..8].copy_from_slice(&seed.to_le_bytes());
-        key[8..16].copy_from_slice(&DOMAIN.to_le_bytes());
-        let mut rng = ChaCha8Rng::from_seed(key);
-        rng.set_stream(stream);
+        let mut rng = crate::rng::stream(DOMAIN, seed, stream);
         for i in 0..count {
             let j = rng.gen_range(i..pixels.len());
             pixels.swap(i, j);

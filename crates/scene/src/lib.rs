@@ -23,6 +23,7 @@ mod config;
 mod error;
 mod output;
 mod render;
+mod rng;
 mod stable;
 mod table;
 

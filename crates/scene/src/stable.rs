@@ -14,7 +14,7 @@
 
 use dexgrasp_mesh::PreparedObject;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use rapier3d_f64::prelude::*;
@@ -264,16 +264,6 @@ fn random_rotation(rng: &mut ChaCha8Rng) -> UnitQuaternion<f64> {
     }
 }
 
-/// The random stream of drop `index` of a run seeded with `seed`.
-fn drop_rng(seed: u64, index: u64) -> ChaCha8Rng {
-    let mut key = [0u8; 32];
-    key[..8].copy_from_slice(&seed.to_le_bytes());
-    key[8..16].copy_from_slice(&DOMAIN.to_le_bytes());
-    let mut rng = ChaCha8Rng::from_seed(key);
-    rng.set_stream(index);
-    rng
-}
-
 /// The shortest rotation taking `down` (unit, object frame) to straight down.
 fn resting_rotation(down: &Vector3<f64>) -> UnitQuaternion<f64> {
     let target = -Vector3::z();
@@ -294,7 +284,7 @@ pub fn stable_poses(
     let endings: Vec<Ending> = (0..u64::from(config.drops))
         .into_par_iter()
         .map(|index| {
-            let rotation = random_rotation(&mut drop_rng(seed, index));
+            let rotation = random_rotation(&mut crate::rng::stream(DOMAIN, seed, index));
             let start = body.placed(rotation, &body.piece_vertices, config.height_m);
             simulate(&body, start, config, config.settle_s)
         })
