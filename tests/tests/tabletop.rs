@@ -1,7 +1,8 @@
 //! `dexgrasp tabletop` end to end on the bundled mug, as a user runs it: grasps from
 //! `dexgrasp synth`, stable poses, table-safe grasps per pose, renders and clouds on disk, the
-//! same output whatever the thread count, and its bad-input paths (clear message, non-zero exit,
-//! nothing written, an existing directory left alone).
+//! same output whatever the thread count, grasps given in a scene's table frame judged by
+//! `dexgrasp validate --tabletop`, and the bad-input paths (clear message, non-zero exit, nothing
+//! written, an existing directory left alone).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -180,4 +181,181 @@ fn tabletop_refuses_bad_input_and_never_writes_over_a_directory() {
     let names: Vec<_> =
         std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert!(names.iter().all(|n| !n.to_string_lossy().contains(".tmp-")), "{names:?}");
+}
+
+fn records(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+#[test]
+fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_through_the_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps = dir.path().join("grasps.jsonl");
+    let out = run(&[
+        "synth",
+        s(&mug()),
+        "--part",
+        "body",
+        "--style",
+        "wrap",
+        "--inits",
+        "12",
+        "--iters",
+        "60",
+        "--out",
+        s(&grasps),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let scene = dir.path().join("scene");
+    let out = run(&[
+        "tabletop",
+        s(&mug()),
+        "--grasps",
+        s(&grasps),
+        "--drops",
+        "48",
+        "--no-render",
+        "--out",
+        s(&scene),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(scene.join("tabletop.json")).unwrap())
+            .unwrap();
+    // The pose that leaves the fewest of the grasps clear of the table.
+    let poses = summary["poses"].as_array().unwrap();
+    let (k, pose) = poses
+        .iter()
+        .enumerate()
+        .min_by_key(|(_, p)| p["table_safe_grasps"].as_array().unwrap().len())
+        .unwrap();
+    let safe: Vec<u64> =
+        pose["table_safe_grasps"].as_array().unwrap().iter().map(|i| i.as_u64().unwrap()).collect();
+    assert!(safe.len() < 12, "some grasp goes through the table in pose {k}: {pose}");
+
+    // The grasps as a model that sees this pose's clouds would give them: in the table frame.
+    let q = numbers(&pose["rotation_wxyz"]);
+    let t = numbers(&pose["translation"]);
+    let to_table = nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(t[0], t[1], t[2]),
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q[0], q[1], q[2], q[3],
+        )),
+    );
+    let originals = records(&grasps);
+    let predicted = dir.path().join("predicted.jsonl");
+    let mut lines = String::new();
+    for record in &originals {
+        let w = &record["wrist"];
+        let (wq, wt) = (numbers(&w["quat_wxyz"]), numbers(&w["translation"]));
+        let palm = to_table
+            * nalgebra::Isometry3::from_parts(
+                nalgebra::Translation3::new(wt[0], wt[1], wt[2]),
+                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    wq[0], wq[1], wq[2], wq[3],
+                )),
+            );
+        let (pq, pt) = (palm.rotation.quaternion(), palm.translation.vector);
+        let moved = serde_json::json!({
+            "part": "body",
+            "wrist": {"translation": [pt.x, pt.y, pt.z], "quat_wxyz": [pq.w, pq.i, pq.j, pq.k]},
+            "joints": record["joints"],
+        });
+        lines.push_str(&moved.to_string());
+        lines.push('\n');
+    }
+    std::fs::write(&predicted, lines).unwrap();
+
+    let judged = dir.path().join("judged.jsonl");
+    let pose_arg = k.to_string();
+    let out = run(&[
+        "validate",
+        s(&mug()),
+        "--grasps",
+        s(&predicted),
+        "--tabletop",
+        s(&scene),
+        "--pose",
+        &pose_arg,
+        "--out",
+        s(&judged),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // The same grasps given in the object's frame (the judged records' own wrists, so the
+    // simulation sees bit-identical input) and validated without the scene.
+    let converted = dir.path().join("converted.jsonl");
+    let mut lines = String::new();
+    for mut record in records(&judged) {
+        record.as_object_mut().unwrap().remove("validation");
+        lines.push_str(&record.to_string());
+        lines.push('\n');
+    }
+    std::fs::write(&converted, lines).unwrap();
+    let direct = dir.path().join("direct.jsonl");
+    let out = run(&["validate", s(&mug()), "--grasps", s(&converted), "--out", s(&direct)]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    let (direct, judged) = (records(&direct), records(&judged));
+    assert_eq!(judged.len(), 12);
+    for (i, ((d, j), o)) in direct.iter().zip(&judged).zip(&originals).enumerate() {
+        // Back in the object's frame...
+        for key in ["translation", "quat_wxyz"] {
+            for (a, b) in numbers(&j["wrist"][key]).iter().zip(numbers(&o["wrist"][key])) {
+                assert!((a - b).abs() < 1e-9, "grasp {i} {key}: {a} vs {b}");
+            }
+        }
+        // ...judged as the grasp itself is, plus the table.
+        let (dv, jv) = (&d["validation"], &j["validation"]);
+        let mut reasons = dv["reasons"].as_array().unwrap().clone();
+        if safe.contains(&(i as u64)) {
+            assert_eq!(jv["valid"], dv["valid"], "grasp {i}");
+        } else {
+            reasons.push(Value::from("table"));
+            assert_eq!(jv["valid"], false, "grasp {i} goes through the table");
+        }
+        assert_eq!(jv["reasons"].as_array().unwrap(), &reasons, "grasp {i}");
+        assert_eq!(jv["pen_mm"], dv["pen_mm"], "grasp {i}");
+        assert_eq!(jv["gravity"], dv["gravity"], "grasp {i}");
+    }
+
+    // A pose the scene does not have, and a scene of another object.
+    let out = run(&[
+        "validate",
+        s(&mug()),
+        "--grasps",
+        s(&predicted),
+        "--tabletop",
+        s(&scene),
+        "--pose",
+        "99",
+        "--out",
+        s(&dir.path().join("x.jsonl")),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && stderr.contains("--pose 99"), "{stderr}");
+    let bottle =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/objects/bottle/object.toml");
+    let out = run(&[
+        "validate",
+        s(&bottle),
+        "--grasps",
+        s(&predicted),
+        "--part",
+        "body",
+        "--tabletop",
+        s(&scene),
+        "--out",
+        s(&dir.path().join("y.jsonl")),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && stderr.contains("was made for an object"), "{stderr}");
+    assert!(!dir.path().join("x.jsonl").exists() && !dir.path().join("y.jsonl").exists());
 }

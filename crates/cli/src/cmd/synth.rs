@@ -137,6 +137,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         &hand,
                         &mut records,
                         &validate_config,
+                        None,
                         &args.out,
                         args.report.as_deref(),
                     )

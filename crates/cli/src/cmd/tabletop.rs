@@ -9,12 +9,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context as _};
+use dexgrasp_format::GraspRecord;
+use dexgrasp_hand::nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use dexgrasp_hand::{HandModel, HandPose};
 use dexgrasp_mesh::{prepare, LoadOptions, PrepareConfig, PreparedObject};
 use dexgrasp_scene::{
     point_cloud, render, stable_poses, table_safe, view_cameras, write_depth_png, write_label_png,
-    write_ply, write_rgb_png, PosedObject, StablePoses, TabletopConfig, LABEL_BACKGROUND,
-    LABEL_TABLE,
+    write_ply, write_rgb_png, PosedObject, StablePose, StablePoses, TabletopConfig,
+    LABEL_BACKGROUND, LABEL_TABLE,
 };
 use dexgrasp_validate::{record_pose, HandSpec};
 use serde_json::{json, Value};
@@ -169,32 +171,27 @@ fn read_grasps(
 ) -> anyhow::Result<Vec<HandPose>> {
     let records = super::validate::read_records(path)?;
     let spec = HandSpec::from_model(hand)?;
-    let ours = &object.transform;
     records
         .iter()
         .enumerate()
         .map(|(i, record)| {
             let line = || format!("record on line {} of {}", i + 1, path.display());
             if let Some(theirs) = &record.object_transform {
-                let same_scale = (theirs.scale - ours.scale).abs() <= 1e-9 * ours.scale.abs();
-                let same_shift = theirs
-                    .translation
-                    .iter()
-                    .zip(ours.translation.iter())
-                    .all(|(a, b)| (a - b).abs() <= 1e-9);
-                if !(same_scale && same_shift) {
+                if !same_transform(theirs.scale, &theirs.translation, object) {
                     bail!(
-                        "{} was made for an object normalised by scale {} and translation {:?},                          this one by scale {} and translation {:?} (hint: pass the object the                          grasps were synthesized for)",
+                        "{} was made for an object normalised by scale {} and translation {:?}, \
+                         this one by scale {} and translation {:?} (hint: pass the object the \
+                         grasps were synthesized for)",
                         line(),
                         theirs.scale,
                         theirs.translation,
-                        ours.scale,
-                        ours.translation.as_slice()
+                        object.transform.scale,
+                        object.transform.translation.as_slice()
                     );
                 }
             }
-            let (palm, joints) =
-                record_pose(&spec, record).map_err(|message| anyhow::anyhow!("{}: {message}", line()))?;
+            let (palm, joints) = record_pose(&spec, record)
+                .map_err(|message| anyhow::anyhow!("{}: {message}", line()))?;
             Ok(HandPose::new(palm, joints))
         })
         .collect()
@@ -303,4 +300,135 @@ fn write_scene(
     let text = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
     Ok((summary, frames))
+}
+
+/// One stable pose of a scene `dexgrasp tabletop` wrote, for judging grasps given in its table
+/// frame (`dexgrasp validate --tabletop DIR --pose K`).
+pub(crate) struct ScenePose {
+    /// The pose (object frame → table frame).
+    pub pose: StablePose,
+    /// The scene's `table_clearance_m`.
+    pub clearance_m: f64,
+}
+
+/// Reads pose `index` of the scene in `dir` (its `tabletop.json`), which must have been made for
+/// `object` (the same normalisation).
+pub(crate) fn read_scene_pose(
+    dir: &Path,
+    index: usize,
+    object: &PreparedObject,
+) -> anyhow::Result<ScenePose> {
+    let path = if dir.is_dir() { dir.join("tabletop.json") } else { dir.to_path_buf() };
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "cannot read {} (hint: pass the directory `dexgrasp tabletop --out` wrote)",
+            path.display()
+        )
+    })?;
+    let summary: Value = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a tabletop summary", path.display()))?;
+    let bad = |what: &str| anyhow::anyhow!("{}: {what}", path.display());
+    if summary["schema"] != 1 {
+        return Err(bad("not a schema-1 tabletop summary"));
+    }
+    let numbers = |v: &Value, n: usize| -> Option<Vec<f64>> {
+        let values: Vec<f64> = v.as_array()?.iter().filter_map(Value::as_f64).collect();
+        (values.len() == n && values.iter().all(|x| x.is_finite())).then_some(values)
+    };
+    let transform = &summary["object_transform"];
+    let scale = transform["scale"].as_f64().ok_or_else(|| bad("no object_transform.scale"))?;
+    let shift = numbers(&transform["translation"], 3)
+        .ok_or_else(|| bad("no object_transform.translation"))?;
+    if !same_transform(scale, &[shift[0], shift[1], shift[2]], object) {
+        bail!(
+            "{} was made for an object normalised by scale {scale} and translation {shift:?}, this \
+             one by scale {} and translation {:?} (hint: pass the object the scene was made for)",
+            path.display(),
+            object.transform.scale,
+            object.transform.translation.as_slice()
+        );
+    }
+    let poses = summary["poses"].as_array().ok_or_else(|| bad("no poses"))?;
+    let entry = poses.get(index).ok_or_else(|| {
+        anyhow::anyhow!(
+            "--pose {index}: {} has {} stable poses (hint: pick 0 to {})",
+            path.display(),
+            poses.len(),
+            poses.len().saturating_sub(1)
+        )
+    })?;
+    let q = numbers(&entry["rotation_wxyz"], 4).ok_or_else(|| bad("pose without rotation_wxyz"))?;
+    let t = numbers(&entry["translation"], 3).ok_or_else(|| bad("pose without translation"))?;
+    let down = numbers(&entry["down_in_object"], 3).unwrap_or_else(|| vec![0.0, 0.0, -1.0]);
+    let quaternion = Quaternion::new(q[0], q[1], q[2], q[3]);
+    if (quaternion.norm() - 1.0).abs() > 1e-6 {
+        return Err(bad("pose rotation is not a unit quaternion"));
+    }
+    let clearance_m = summary["config"]["table_clearance_m"].as_f64().unwrap_or(0.0);
+    Ok(ScenePose {
+        pose: StablePose {
+            rotation: UnitQuaternion::from_quaternion(quaternion),
+            translation: Vector3::new(t[0], t[1], t[2]),
+            down_in_object: Vector3::new(down[0], down[1], down[2]),
+            probability: entry["probability"].as_f64().unwrap_or(0.0),
+            drops: entry["drops"].as_u64().unwrap_or(0) as u32,
+            check_tilt_deg: entry["check_tilt_deg"].as_f64().unwrap_or(0.0),
+        },
+        clearance_m,
+    })
+}
+
+/// Whether a record's or a scene's object transform is `object`'s.
+fn same_transform(scale: f64, translation: &[f64; 3], object: &PreparedObject) -> bool {
+    let ours = &object.transform;
+    (scale - ours.scale).abs() <= 1e-9 * ours.scale.abs()
+        && translation.iter().zip(ours.translation.iter()).all(|(a, b)| (a - b).abs() <= 1e-9)
+}
+
+/// Maps every record's wrist from the scene pose's table frame into the object's frame (records
+/// whose wrist is not a finite unit quaternion are left as they are: validation refuses them).
+pub(crate) fn to_object_frame(scene: &ScenePose, records: &mut [GraspRecord]) {
+    let to_object = scene.pose.isometry().inverse();
+    for record in records {
+        let [w, x, y, z] = record.wrist.quat_wxyz;
+        let quaternion = Quaternion::new(w, x, y, z);
+        let [tx, ty, tz] = record.wrist.translation;
+        if !(quaternion.norm() - 1.0).abs().is_finite()
+            || ![tx, ty, tz].iter().all(|v| v.is_finite())
+        {
+            continue;
+        }
+        let in_table = Isometry3::from_parts(
+            Translation3::new(tx, ty, tz),
+            UnitQuaternion::from_quaternion(quaternion),
+        );
+        let in_object = to_object * in_table;
+        let q = in_object.rotation.quaternion();
+        let sign = if q.w < 0.0 { -1.0 } else { 1.0 };
+        let t = in_object.translation.vector;
+        record.wrist.translation = [t.x, t.y, t.z];
+        record.wrist.quat_wxyz = [sign * q.w, sign * q.i, sign * q.j, sign * q.k];
+    }
+}
+
+/// Refuses (reason `table`) every validated record whose hand goes through the table of the
+/// scene pose; returns how many.
+pub(crate) fn judge_on_table(
+    scene: &ScenePose,
+    hand: &HandModel,
+    records: &mut [GraspRecord],
+) -> anyhow::Result<usize> {
+    let spec = HandSpec::from_model(hand)?;
+    let mut refused = 0;
+    for record in records {
+        let Ok((palm, joints)) = record_pose(&spec, record) else { continue };
+        let Some(validation) = record.validation.as_mut() else { continue };
+        let grasp = HandPose::new(palm, joints);
+        if !table_safe(hand, &scene.pose, &grasp, scene.clearance_m).safe {
+            validation.valid = false;
+            validation.reasons.push("table".to_owned());
+            refused += 1;
+        }
+    }
+    Ok(refused)
 }

@@ -46,6 +46,15 @@ pub struct Args {
     /// from elsewhere.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// The grasps' wrists are in the table frame of a stable pose of this scene (a directory
+    /// `dexgrasp tabletop` wrote), as a model that sees the scene's point clouds predicts them:
+    /// they are mapped into the object's frame and validated, and those whose hand goes through
+    /// the table are refused too (reason `table`). Records are written in the object's frame.
+    #[arg(long)]
+    pub tabletop: Option<PathBuf>,
+    /// The stable pose of `--tabletop` the grasps were made in (its index in `poses`).
+    #[arg(long, default_value_t = 0, requires = "tabletop")]
+    pub pose: usize,
 }
 
 /// The `--config` file's validation configuration, checked (before any other work, so a bad
@@ -65,7 +74,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let object = prepare(super::load_object(&args.object, &opts)?, &PrepareConfig::default())
         .with_context(|| format!("preparing {}", args.object.display()))?;
     let hand = HandModel::builtin("shadow_right")?;
+    let scene = match &args.tabletop {
+        Some(dir) => Some(super::tabletop::read_scene_pose(dir, args.pose, &object)?),
+        None => None,
+    };
     let mut records = read_records(&args.grasps)?;
+    if let Some(scene) = &scene {
+        super::tabletop::to_object_frame(scene, &mut records);
+    }
     for (line, record) in records.iter_mut().enumerate() {
         if record.part.is_empty() {
             match &args.part {
@@ -82,7 +98,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let validated = pool.install(|| {
-        validate_and_write(&object, &hand, &mut records, &config, &args.out, args.report.as_deref())
+        validate_and_write(
+            &object,
+            &hand,
+            &mut records,
+            &config,
+            scene.as_ref(),
+            &args.out,
+            args.report.as_deref(),
+        )
     })?;
     print_report(&validated, &args.out);
     Ok(())
@@ -100,18 +124,25 @@ pub struct Validated {
     pub threads: usize,
 }
 
-/// Validates `records` in place, writes them to `out` (atomically) and the report to
-/// `report_path` if given. Shared with `dexgrasp synth --validate`.
+/// Validates `records` in place (and, with `scene`, refuses those whose hand goes through its
+/// table), writes them to `out` (atomically) and the report to `report_path` if given. Shared
+/// with `dexgrasp synth --validate`.
 pub fn validate_and_write(
     object: &PreparedObject,
     hand: &HandModel,
     records: &mut [GraspRecord],
     config: &ValidateConfig,
+    scene: Option<&super::tabletop::ScenePose>,
     out: &Path,
     report_path: Option<&Path>,
 ) -> anyhow::Result<Validated> {
     let began = Instant::now();
-    let report = validate_records(object, hand, records, config)?;
+    let mut report = validate_records(object, hand, records, config)?;
+    if let Some(scene) = scene {
+        let refused = super::tabletop::judge_on_table(scene, hand, records)?;
+        tracing::info!(refused, "grasps through the table refused");
+        report = Report::from_records(records);
+    }
     let seconds = began.elapsed().as_secs_f64();
     tracing::info!(
         records = records.len(),
