@@ -22,21 +22,9 @@ fn s(p: &Path) -> &str {
     p.to_str().expect("UTF-8 path")
 }
 
-/// A small render (320 × 180, the default's field of view) so the suite stays fast.
-const SMALL: &str =
-    r#"{"render":{"width":320,"height":180,"fx":231.25,"fy":231.25,"cx":160,"cy":90}}"#;
-
-fn png_size(path: &Path) -> (u32, u32, png::BitDepth) {
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
-    let reader = decoder.read_info().unwrap();
-    let info = reader.info();
-    (info.width, info.height, info.bit_depth)
-}
-
-#[test]
-fn tabletop_writes_poses_safe_grasps_renders_and_clouds_the_same_on_any_thread_count() {
-    let dir = tempfile::tempdir().unwrap();
-    let grasps = dir.path().join("grasps.jsonl");
+/// Twelve wrap candidates on the mug's body (60 iterations: quick, not good), in `dir`.
+fn mug_wraps(dir: &Path) -> PathBuf {
+    let grasps = dir.join("grasps.jsonl");
     let out = run(&[
         "synth",
         s(&mug()),
@@ -52,6 +40,52 @@ fn tabletop_writes_poses_safe_grasps_renders_and_clouds_the_same_on_any_thread_c
         s(&grasps),
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    grasps
+}
+
+fn records(path: &Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+fn write_jsonl(path: &Path, records: impl Iterator<Item = Value>) {
+    let text: String = records.map(|r| r.to_string() + "\n").collect();
+    std::fs::write(path, text).unwrap();
+}
+
+/// The pose of a JSON `translation` and `quat_wxyz` (or `rotation_wxyz`).
+fn iso(translation: &Value, quat_wxyz: &Value) -> nalgebra::Isometry3<f64> {
+    let (t, q) = (numbers(translation), numbers(quat_wxyz));
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(t[0], t[1], t[2]),
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q[0], q[1], q[2], q[3],
+        )),
+    )
+}
+
+/// A small render (320 × 180, the default's field of view) so the suite stays fast.
+const SMALL: &str =
+    r#"{"render":{"width":320,"height":180,"fx":231.25,"fy":231.25,"cx":160,"cy":90}}"#;
+
+fn png_size(path: &Path) -> (u32, u32, png::BitDepth) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let reader = decoder.read_info().unwrap();
+    let info = reader.info();
+    (info.width, info.height, info.bit_depth)
+}
+
+#[test]
+fn tabletop_writes_poses_safe_grasps_renders_and_clouds_the_same_on_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps = mug_wraps(dir.path());
     let config = dir.path().join("small.json");
     std::fs::write(&config, SMALL).unwrap();
 
@@ -183,37 +217,10 @@ fn tabletop_refuses_bad_input_and_never_writes_over_a_directory() {
     assert!(names.iter().all(|n| !n.to_string_lossy().contains(".tmp-")), "{names:?}");
 }
 
-fn records(path: &Path) -> Vec<Value> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
-
-fn numbers(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
-}
-
 #[test]
 fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_through_the_table() {
     let dir = tempfile::tempdir().unwrap();
-    let grasps = dir.path().join("grasps.jsonl");
-    let out = run(&[
-        "synth",
-        s(&mug()),
-        "--part",
-        "body",
-        "--style",
-        "wrap",
-        "--inits",
-        "12",
-        "--iters",
-        "60",
-        "--out",
-        s(&grasps),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let grasps = mug_wraps(dir.path());
     let scene = dir.path().join("scene");
     let out = run(&[
         "tabletop",
@@ -242,37 +249,22 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
     assert!(safe.len() < 12, "some grasp goes through the table in pose {k}: {pose}");
 
     // The grasps as a model that sees this pose's clouds would give them: in the table frame.
-    let q = numbers(&pose["rotation_wxyz"]);
-    let t = numbers(&pose["translation"]);
-    let to_table = nalgebra::Isometry3::from_parts(
-        nalgebra::Translation3::new(t[0], t[1], t[2]),
-        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            q[0], q[1], q[2], q[3],
-        )),
-    );
+    let to_table = iso(&pose["translation"], &pose["rotation_wxyz"]);
     let originals = records(&grasps);
     let predicted = dir.path().join("predicted.jsonl");
-    let mut lines = String::new();
-    for record in &originals {
-        let w = &record["wrist"];
-        let (wq, wt) = (numbers(&w["quat_wxyz"]), numbers(&w["translation"]));
-        let palm = to_table
-            * nalgebra::Isometry3::from_parts(
-                nalgebra::Translation3::new(wt[0], wt[1], wt[2]),
-                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    wq[0], wq[1], wq[2], wq[3],
-                )),
-            );
-        let (pq, pt) = (palm.rotation.quaternion(), palm.translation.vector);
-        let moved = serde_json::json!({
-            "part": "body",
-            "wrist": {"translation": [pt.x, pt.y, pt.z], "quat_wxyz": [pq.w, pq.i, pq.j, pq.k]},
-            "joints": record["joints"],
-        });
-        lines.push_str(&moved.to_string());
-        lines.push('\n');
-    }
-    std::fs::write(&predicted, lines).unwrap();
+    write_jsonl(
+        &predicted,
+        originals.iter().map(|record| {
+            let palm =
+                to_table * iso(&record["wrist"]["translation"], &record["wrist"]["quat_wxyz"]);
+            let (pq, pt) = (palm.rotation.quaternion(), palm.translation.vector);
+            serde_json::json!({
+                "part": "body",
+                "wrist": {"translation": [pt.x, pt.y, pt.z], "quat_wxyz": [pq.w, pq.i, pq.j, pq.k]},
+                "joints": record["joints"],
+            })
+        }),
+    );
 
     let judged = dir.path().join("judged.jsonl");
     let pose_arg = k.to_string();
@@ -292,13 +284,13 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
     // The same grasps given in the object's frame (the judged records' own wrists, so the
     // simulation sees bit-identical input) and validated without the scene.
     let converted = dir.path().join("converted.jsonl");
-    let mut lines = String::new();
-    for mut record in records(&judged) {
-        record.as_object_mut().unwrap().remove("validation");
-        lines.push_str(&record.to_string());
-        lines.push('\n');
-    }
-    std::fs::write(&converted, lines).unwrap();
+    write_jsonl(
+        &converted,
+        records(&judged).into_iter().map(|mut record| {
+            record.as_object_mut().unwrap().remove("validation");
+            record
+        }),
+    );
     let direct = dir.path().join("direct.jsonl");
     let out = run(&["validate", s(&mug()), "--grasps", s(&converted), "--out", s(&direct)]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
