@@ -5,7 +5,8 @@
 //! * [`stable_poses`]: the object is dropped `drops` times from random orientations onto a
 //!   table in rapier and left to settle; the resting orientations are grouped by the direction
 //!   that points down in the object's frame (which face it rests on), each group checked to stay
-//!   put when placed on the table, and reported with the fraction of drops that ended in it.
+//!   put when placed on the table, groups that differ only by a rotational symmetry of the
+//!   object merged, and each pose reported with the fraction of drops that ended in it.
 //! * [`table_safe`]: a grasp (palm pose and joints in the object's frame) is kept for a stable
 //!   pose when every collision sphere of the hand stays above the table top.
 //! * [`render`] / [`point_cloud`]: a pinhole camera (a RealSense D415's colour stream by

@@ -10,7 +10,9 @@
 //! deterministic); a group's pose is the rotation taking its mean `d` to straight down, the
 //! object lowered onto the table top with its centre of mass over the origin. That pose is then
 //! placed on the table at rest and simulated for `check_s`: a group that tips over (a drop can
-//! end balanced on an edge) is reported as unstable and not kept.
+//! end balanced on an edge) is reported as unstable and not kept. Last, groups that are one
+//! another turned by a rotation taking the object onto itself (a bottle lying on one facet of
+//! its hull or the next) are merged into one pose (`merge_symmetric`).
 
 use dexgrasp_mesh::PreparedObject;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
@@ -366,7 +368,7 @@ pub fn stable_poses(
 
 /// Surface samples the symmetry test uses, at most.
 const SYMMETRY_SAMPLES: usize = 384;
-/// Fraction of the samples that must land on the surface for two poses to be one.
+/// Fraction of the samples whose signed distance a turn must keep for two poses to be one.
 const SYMMETRY_AGREEMENT: f64 = 0.97;
 /// Turns about the vertical of the coarse search (every 2°), and the samples it uses at most.
 const SYMMETRY_COARSE_TURNS: usize = 180;
