@@ -222,6 +222,8 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
     let dir = tempfile::tempdir().unwrap();
     let grasps = mug_wraps(dir.path());
     let scene = dir.path().join("scene");
+    let config = dir.path().join("small.json");
+    std::fs::write(&config, SMALL).unwrap();
     let out = run(&[
         "tabletop",
         s(&mug()),
@@ -229,7 +231,12 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
         s(&grasps),
         "--drops",
         "48",
-        "--no-render",
+        "--views",
+        "2",
+        "--points",
+        "50",
+        "--config",
+        s(&config),
         "--out",
         s(&scene),
     ]);
@@ -318,6 +325,67 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
         assert_eq!(jv["gravity"], dv["gravity"], "grasp {i}");
     }
 
+    // The same grasps given in the camera frame of the pose's second view.
+    let camera = iso(
+        &pose["views"][1]["camera_in_table"]["translation"],
+        &pose["views"][1]["camera_in_table"]["quat_wxyz"],
+    );
+    let in_camera = dir.path().join("in_camera.jsonl");
+    write_jsonl(
+        &in_camera,
+        records(&predicted).into_iter().map(|mut record| {
+            let palm = camera.inverse()
+                * iso(&record["wrist"]["translation"], &record["wrist"]["quat_wxyz"]);
+            let (pq, pt) = (palm.rotation.quaternion(), palm.translation.vector);
+            record["wrist"] = serde_json::json!({
+                "translation": [pt.x, pt.y, pt.z], "quat_wxyz": [pq.w, pq.i, pq.j, pq.k],
+            });
+            record
+        }),
+    );
+    let from_camera = dir.path().join("from_camera.jsonl");
+    let out = run(&[
+        "validate",
+        s(&mug()),
+        "--grasps",
+        s(&in_camera),
+        "--tabletop",
+        s(&scene),
+        "--pose",
+        &pose_arg,
+        "--view",
+        "1",
+        "--out",
+        s(&from_camera),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for (i, (c, o)) in records(&from_camera).iter().zip(&originals).enumerate() {
+        for key in ["translation", "quat_wxyz"] {
+            for (a, b) in numbers(&c["wrist"][key]).iter().zip(numbers(&o["wrist"][key])) {
+                assert!((a - b).abs() < 1e-9, "grasp {i} from the camera, {key}: {a} vs {b}");
+            }
+        }
+        let through =
+            c["validation"]["reasons"].as_array().unwrap().contains(&Value::from("table"));
+        assert_eq!(through, !safe.contains(&(i as u64)), "grasp {i} from the camera");
+    }
+    let out = run(&[
+        "validate",
+        s(&mug()),
+        "--grasps",
+        s(&in_camera),
+        "--tabletop",
+        s(&scene),
+        "--pose",
+        &pose_arg,
+        "--view",
+        "5",
+        "--out",
+        s(&dir.path().join("z.jsonl")),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && stderr.contains("has 2 rendered views"), "{stderr}");
+
     // A pose the scene does not have, and a scene of another object.
     let out = run(&[
         "validate",
@@ -349,5 +417,7 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
     ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && stderr.contains("was made for an object"), "{stderr}");
-    assert!(!dir.path().join("x.jsonl").exists() && !dir.path().join("y.jsonl").exists());
+    for name in ["x.jsonl", "y.jsonl", "z.jsonl"] {
+        assert!(!dir.path().join(name).exists(), "{name} was written");
+    }
 }

@@ -309,13 +309,16 @@ pub(crate) struct ScenePose {
     pub pose: StablePose,
     /// The scene's `table_clearance_m`.
     pub clearance_m: f64,
+    /// From the frame the grasps are given in (the table's, or a view's camera) to the table's.
+    pub grasps_to_table: Isometry3<f64>,
 }
 
 /// Reads pose `index` of the scene in `dir` (its `tabletop.json`), which must have been made for
-/// `object` (the same normalisation).
+/// `object` (the same normalisation); with `view`, grasps are in that view's camera frame.
 pub(crate) fn read_scene_pose(
     dir: &Path,
     index: usize,
+    view: Option<usize>,
     object: &PreparedObject,
 ) -> anyhow::Result<ScenePose> {
     let path = if dir.is_dir() { dir.join("tabletop.json") } else { dir.to_path_buf() };
@@ -365,6 +368,28 @@ pub(crate) fn read_scene_pose(
         return Err(bad("pose rotation is not a unit quaternion"));
     }
     let clearance_m = summary["config"]["table_clearance_m"].as_f64().unwrap_or(0.0);
+    let grasps_to_table = match view {
+        None => Isometry3::identity(),
+        Some(v) => {
+            let views = entry["views"].as_array().map_or(0, Vec::len);
+            let camera =
+                entry["views"].get(v).map(|view| &view["camera_in_table"]).ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "--view {v}: pose {index} of {} has {views} rendered views (hint: a scene \
+                     written with --no-render or --max-poses has none for some poses)",
+                        path.display()
+                    )
+                })?;
+            let t = numbers(&camera["translation"], 3)
+                .ok_or_else(|| bad("view without camera_in_table.translation"))?;
+            let q = numbers(&camera["quat_wxyz"], 4)
+                .ok_or_else(|| bad("view without camera_in_table.quat_wxyz"))?;
+            Isometry3::from_parts(
+                Translation3::new(t[0], t[1], t[2]),
+                UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
+            )
+        }
+    };
     Ok(ScenePose {
         pose: StablePose {
             rotation: UnitQuaternion::from_quaternion(quaternion),
@@ -375,6 +400,7 @@ pub(crate) fn read_scene_pose(
             check_tilt_deg: entry["check_tilt_deg"].as_f64().unwrap_or(0.0),
         },
         clearance_m,
+        grasps_to_table,
     })
 }
 
@@ -385,10 +411,11 @@ fn same_transform(scale: f64, translation: &[f64; 3], object: &PreparedObject) -
         && translation.iter().zip(ours.translation.iter()).all(|(a, b)| (a - b).abs() <= 1e-9)
 }
 
-/// Maps every record's wrist from the scene pose's table frame into the object's frame (records
-/// whose wrist is not a finite unit quaternion are left as they are: validation refuses them).
+/// Maps every record's wrist from the frame the grasps are given in (the scene pose's table
+/// frame, or a view's camera frame) into the object's frame (records whose wrist is not a finite
+/// unit quaternion are left as they are: validation refuses them).
 pub(crate) fn to_object_frame(scene: &ScenePose, records: &mut [GraspRecord]) {
-    let to_object = scene.pose.isometry().inverse();
+    let to_object = scene.pose.isometry().inverse() * scene.grasps_to_table;
     for record in records {
         let [w, x, y, z] = record.wrist.quat_wxyz;
         let quaternion = Quaternion::new(w, x, y, z);

@@ -55,6 +55,10 @@ pub struct Args {
     /// The stable pose of `--tabletop` the grasps were made in (its index in `poses`).
     #[arg(long, default_value_t = 0, requires = "tabletop")]
     pub pose: usize,
+    /// The grasps are in the camera frame (OpenCV axes: x right, y down, z forward) of this
+    /// view of the pose, rather than in its table frame.
+    #[arg(long, requires = "tabletop")]
+    pub view: Option<usize>,
 }
 
 /// The `--config` file's validation configuration, checked (before any other work, so a bad
@@ -75,7 +79,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("preparing {}", args.object.display()))?;
     let hand = HandModel::builtin("shadow_right")?;
     let scene = match &args.tabletop {
-        Some(dir) => Some(super::tabletop::read_scene_pose(dir, args.pose, &object)?),
+        Some(dir) => Some(super::tabletop::read_scene_pose(dir, args.pose, args.view, &object)?),
         None => None,
     };
     let mut records = read_records(&args.grasps)?;
