@@ -71,9 +71,10 @@ fn iso(translation: &Value, quat_wxyz: &Value) -> nalgebra::Isometry3<f64> {
     )
 }
 
-/// A small render (320 × 180, the default's field of view) so the suite stays fast.
-const SMALL: &str =
-    r#"{"render":{"width":320,"height":180,"fx":231.25,"fy":231.25,"cx":160,"cy":90}}"#;
+/// A small render (320 × 180, the default's field of view) so the suite stays fast, with depth
+/// noise (so that it too is checked to be the same on any thread count).
+const SMALL: &str = r#"{"render":{"width":320,"height":180,"fx":231.25,"fy":231.25,"cx":160,"cy":90,
+    "depth_noise_at_1m_m":0.001}}"#;
 
 fn png_size(path: &Path) -> (u32, u32, png::BitDepth) {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));

@@ -100,6 +100,11 @@ pub struct RenderConfig {
     /// Put visible table points in the cloud too (off: the cloud is the object's visible
     /// surface; the depth and label images always hold both).
     pub cloud_includes_table: bool,
+    /// Depth noise: each seen pixel's depth `z` gets Gaussian noise of standard deviation
+    /// `depth_noise_at_1m_m · z²` (metres), the way a stereo sensor's error grows with the
+    /// square of the distance; the clouds are made from the noisy depth. 0 (the default) renders
+    /// exact depth; e.g. 0.001 is 1 mm at 1 m, 0.64 mm at the default 80 cm.
+    pub depth_noise_at_1m_m: f64,
 }
 
 impl Default for RenderConfig {
@@ -117,6 +122,7 @@ impl Default for RenderConfig {
             table_half_extent_m: 0.4,
             points: 10_000,
             cloud_includes_table: false,
+            depth_noise_at_1m_m: 0.0,
         }
     }
 }
@@ -214,6 +220,9 @@ impl TabletopConfig {
         if r.points == 0 || u64::from(r.points) > MAX_PIXELS {
             return Err(bad("render.points", f64::from(r.points), &format!("in 1..={MAX_PIXELS}")));
         }
+        if !(r.depth_noise_at_1m_m.is_finite() && (0.0..=0.1).contains(&r.depth_noise_at_1m_m)) {
+            return Err(bad("render.depth_noise_at_1m_m", r.depth_noise_at_1m_m, "in [0, 0.1]"));
+        }
         if !(self.table_clearance_m.is_finite() && (0.0..=0.1).contains(&self.table_clearance_m)) {
             return Err(bad("table_clearance_m", self.table_clearance_m, "in [0, 0.1]"));
         }
@@ -266,6 +275,7 @@ mod tests {
             ("render.elevation_deg", Box::new(|c| c.render.elevation_deg = 95.0)),
             ("render.points", Box::new(|c| c.render.points = 0)),
             ("table_clearance_m", Box::new(|c| c.table_clearance_m = -0.01)),
+            ("render.depth_noise_at_1m_m", Box::new(|c| c.render.depth_noise_at_1m_m = f64::NAN)),
         ];
         for (field, mutate) in cases {
             let mut c = TabletopConfig::default();

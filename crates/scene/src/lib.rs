@@ -33,6 +33,6 @@ pub use cloud::{point_cloud, PointCloud};
 pub use config::{DropConfig, RenderConfig, TabletopConfig};
 pub use error::SceneError;
 pub use output::{write_depth_png, write_label_png, write_ply, write_rgb_png};
-pub use render::{render, Frame, PosedObject, LABEL_BACKGROUND, LABEL_TABLE};
+pub use render::{add_depth_noise, render, Frame, PosedObject, LABEL_BACKGROUND, LABEL_TABLE};
 pub use stable::{stable_poses, DropCounts, StablePose, StablePoses};
 pub use table::{table_safe, TableClearance};

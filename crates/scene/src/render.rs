@@ -3,8 +3,8 @@
 //!
 //! What a pixel gets:
 //! * **depth**: the hit's z in the camera frame, metres (0 where the ray hits nothing), as a
-//!   depth camera reports it: noise-free, no holes, no stereo shadows (an idealised sensor; add
-//!   a noise model downstream where a model must learn a real one's artefacts);
+//!   depth camera reports it: exact, with no holes or stereo shadows (an idealised sensor), to
+//!   which [`add_depth_noise`] adds a stereo sensor's Gaussian error growing with `z²`;
 //! * **label**: [`LABEL_BACKGROUND`], [`LABEL_TABLE`], or `2 + k` for part `k` of the object;
 //! * **colour**: the label's base colour under a light at the camera, `0.35 + 0.65·|cos θ|` of it
 //!   (θ between the surface normal and the ray): a flat-shaded synthetic image, not a
@@ -197,4 +197,22 @@ pub fn render(object: &PosedObject, table_half_extent: f64, camera: &Camera) -> 
         frame.rgb.extend(c);
     }
     frame
+}
+
+/// Domain tag of the depth-noise streams ("depthnoi").
+const NOISE_DOMAIN: u64 = 0x6465_7074_686e_6f69;
+
+/// Adds Gaussian depth noise of standard deviation `at_1m · z²` to every seen pixel of `frame`
+/// (depth `z` in metres), drawn in raster order from the stream of `seed` and `stream`, so the
+/// same view gets the same noise. Depths stay positive; labels and colours are untouched.
+pub fn add_depth_noise(frame: &mut Frame, at_1m: f64, seed: u64, stream: u64) {
+    if at_1m <= 0.0 {
+        return;
+    }
+    let mut rng = crate::rng::stream(NOISE_DOMAIN, seed, stream);
+    for depth in frame.depth.iter_mut().filter(|d| **d > 0.0) {
+        let z = f64::from(*depth);
+        let noise: f64 = rand::Rng::sample(&mut rng, rand_distr::StandardNormal);
+        *depth = (z + noise * at_1m * z * z).max(1e-6) as f32;
+    }
 }

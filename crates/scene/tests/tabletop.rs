@@ -5,9 +5,9 @@
 use dexgrasp_hand::{HandModel, HandPose, Style};
 use dexgrasp_mesh::{examples, prepare, LoadedObject, PrepareConfig, PreparedObject, RawMesh};
 use dexgrasp_scene::{
-    point_cloud, render, stable_poses, table_safe, view_cameras, write_depth_png, write_ply,
-    Camera, DropConfig, Intrinsics, PosedObject, RenderConfig, SceneError, StablePose, StablePoses,
-    LABEL_TABLE,
+    add_depth_noise, point_cloud, render, stable_poses, table_safe, view_cameras, write_depth_png,
+    write_ply, Camera, DropConfig, Intrinsics, PosedObject, RenderConfig, SceneError, StablePose,
+    StablePoses, LABEL_TABLE,
 };
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
@@ -184,6 +184,49 @@ fn a_straight_down_render_of_a_box_has_exact_depths() {
     let predicted = footprint * (60.0 / (height - top)).powi(2);
     let ratio = f64::from(object_pixels) / predicted;
     assert!((0.85..1.15).contains(&ratio), "{object_pixels} pixels vs {predicted:.0}");
+}
+
+#[test]
+fn depth_noise_grows_with_the_square_of_the_distance_and_is_seeded() {
+    let object = prepared_box();
+    let found = stable_poses(&object, &drops(8), 0).unwrap();
+    let posed = PosedObject::new(&object, &found.poses[0]).unwrap();
+    let intrinsics =
+        Intrinsics { width: 160, height: 120, fx: 150.0, fy: 150.0, cx: 80.0, cy: 60.0 };
+    let height = 0.9;
+    let camera =
+        Camera::look_at(intrinsics, Point3::new(0.2, 0.0, height), Point3::new(0.2, 0.0, 0.0));
+    let exact = render(&posed, 0.4, &camera);
+    let mut noisy = exact.clone();
+    add_depth_noise(&mut noisy, 0.002, 5, 1);
+    assert_eq!(noisy.label, exact.label);
+    // Table pixels straight below the camera are all at depth `height`.
+    let errors: Vec<f64> = exact
+        .depth
+        .iter()
+        .zip(&noisy.depth)
+        .zip(&exact.label)
+        .filter(|(_, &l)| l == LABEL_TABLE)
+        .map(|((&e, &n), _)| f64::from(n) - f64::from(e))
+        .collect();
+    assert!(errors.len() > 10_000, "{}", errors.len());
+    let n = errors.len() as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let std = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let expected = 0.002 * height * height;
+    assert!((std / expected - 1.0).abs() < 0.05, "std {std} vs {expected}");
+    assert!(mean.abs() < 0.05 * expected, "mean {mean}");
+    // Seeded: the same stream again gives the same frame, another stream another.
+    let mut again = exact.clone();
+    add_depth_noise(&mut again, 0.002, 5, 1);
+    assert_eq!(again, noisy);
+    let mut other = exact.clone();
+    add_depth_noise(&mut other, 0.002, 5, 2);
+    assert_ne!(other, noisy);
+    // None asked, none added.
+    let mut untouched = exact.clone();
+    add_depth_noise(&mut untouched, 0.0, 5, 1);
+    assert_eq!(untouched, exact);
 }
 
 #[test]

@@ -14,9 +14,9 @@ use dexgrasp_hand::nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternio
 use dexgrasp_hand::{HandModel, HandPose};
 use dexgrasp_mesh::{prepare, LoadOptions, PrepareConfig, PreparedObject};
 use dexgrasp_scene::{
-    point_cloud, render, stable_poses, table_safe, view_cameras, write_depth_png, write_label_png,
-    write_ply, write_rgb_png, PosedObject, StablePose, StablePoses, TabletopConfig,
-    LABEL_BACKGROUND, LABEL_TABLE,
+    add_depth_noise, point_cloud, render, stable_poses, table_safe, view_cameras, write_depth_png,
+    write_label_png, write_ply, write_rgb_png, PosedObject, StablePose, StablePoses,
+    TabletopConfig, LABEL_BACKGROUND, LABEL_TABLE,
 };
 use dexgrasp_validate::{record_pose, HandSpec};
 use serde_json::{json, Value};
@@ -134,7 +134,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let c = found.counts;
     eprintln!(
         "{} stable poses from {} drops ({} settled, {} unsettled, {} fell, {} unstable) in {:.1} s \
-         ({:.0} drops/s); {} views rendered; {:.1} s in all; wrote {}",
+         ({:.0} drops/s); {} view{} rendered; {:.1} s in all; wrote {}",
         found.poses.len(),
         c.drops,
         c.settled,
@@ -144,6 +144,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         drop_seconds,
         f64::from(c.drops) / drop_seconds.max(1e-9),
         frames,
+        if frames == 1 { "" } else { "s" },
         seconds,
         args.out.join("tabletop.json").display()
     );
@@ -244,8 +245,9 @@ fn write_scene(
             let posed = PosedObject::new(object, pose)?;
             let mut views = Vec::new();
             for (v, camera) in view_cameras(&config.render, posed.center()).iter().enumerate() {
-                let frame = render(&posed, config.render.table_half_extent_m, camera);
+                let mut frame = render(&posed, config.render.table_half_extent_m, camera);
                 let stream = (index as u64) << 32 | v as u64;
+                add_depth_noise(&mut frame, config.render.depth_noise_at_1m_m, args.seed, stream);
                 let cloud = point_cloud(
                     &frame,
                     camera,
