@@ -60,6 +60,38 @@ fn write_jsonl(path: &Path, records: impl Iterator<Item = Value>) {
     std::fs::write(path, text).unwrap();
 }
 
+/// A JSON `wrist` moved by `by`.
+fn moved(by: &nalgebra::Isometry3<f64>, wrist: &Value) -> Value {
+    let palm = by * iso(&wrist["translation"], &wrist["quat_wxyz"]);
+    let (q, t) = (palm.rotation.quaternion(), palm.translation.vector);
+    serde_json::json!({"translation": [t.x, t.y, t.z], "quat_wxyz": [q.w, q.i, q.j, q.k]})
+}
+
+/// `dexgrasp validate OBJECT --grasps GRASPS --tabletop SCENE --pose POSE [extra] --out OUT`.
+fn judge(
+    object: &Path,
+    grasps: &Path,
+    scene: &Path,
+    pose: &str,
+    extra: &[&str],
+    out: &Path,
+) -> Output {
+    let mut args = vec!["validate", s(object), "--grasps", s(grasps), "--tabletop", s(scene)];
+    args.extend(["--pose", pose]);
+    args.extend_from_slice(extra);
+    args.extend(["--out", s(out)]);
+    run(&args)
+}
+
+/// The two records' wrists agree to 1e-9.
+fn assert_same_wrist(a: &Value, b: &Value, what: &str) {
+    for key in ["translation", "quat_wxyz"] {
+        for (x, y) in numbers(&a["wrist"][key]).iter().zip(numbers(&b["wrist"][key])) {
+            assert!((x - y).abs() < 1e-9, "{what}, {key}: {x} vs {y}");
+        }
+    }
+}
+
 /// The pose of a JSON `translation` and `quat_wxyz` (or `rotation_wxyz`).
 fn iso(translation: &Value, quat_wxyz: &Value) -> nalgebra::Isometry3<f64> {
     let (t, q) = (numbers(translation), numbers(quat_wxyz));
@@ -263,12 +295,9 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
     write_jsonl(
         &predicted,
         originals.iter().map(|record| {
-            let palm =
-                to_table * iso(&record["wrist"]["translation"], &record["wrist"]["quat_wxyz"]);
-            let (pq, pt) = (palm.rotation.quaternion(), palm.translation.vector);
             serde_json::json!({
                 "part": "body",
-                "wrist": {"translation": [pt.x, pt.y, pt.z], "quat_wxyz": [pq.w, pq.i, pq.j, pq.k]},
+                "wrist": moved(&to_table, &record["wrist"]),
                 "joints": record["joints"],
             })
         }),
@@ -276,18 +305,7 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
 
     let judged = dir.path().join("judged.jsonl");
     let pose_arg = k.to_string();
-    let out = run(&[
-        "validate",
-        s(&mug()),
-        "--grasps",
-        s(&predicted),
-        "--tabletop",
-        s(&scene),
-        "--pose",
-        &pose_arg,
-        "--out",
-        s(&judged),
-    ]);
+    let out = judge(&mug(), &predicted, &scene, &pose_arg, &[], &judged);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     // The same grasps given in the object's frame (the judged records' own wrists, so the
     // simulation sees bit-identical input) and validated without the scene.
@@ -307,11 +325,7 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
     assert_eq!(judged.len(), 12);
     for (i, ((d, j), o)) in direct.iter().zip(&judged).zip(&originals).enumerate() {
         // Back in the object's frame...
-        for key in ["translation", "quat_wxyz"] {
-            for (a, b) in numbers(&j["wrist"][key]).iter().zip(numbers(&o["wrist"][key])) {
-                assert!((a - b).abs() < 1e-9, "grasp {i} {key}: {a} vs {b}");
-            }
-        }
+        assert_same_wrist(j, o, &format!("grasp {i}"));
         // ...judged as the grasp itself is, plus the table.
         let (dv, jv) = (&d["validation"], &j["validation"]);
         let mut reasons = dv["reasons"].as_array().unwrap().clone();
@@ -335,87 +349,32 @@ fn grasps_in_a_scenes_table_frame_are_validated_in_the_objects_and_refused_throu
     write_jsonl(
         &in_camera,
         records(&predicted).into_iter().map(|mut record| {
-            let palm = camera.inverse()
-                * iso(&record["wrist"]["translation"], &record["wrist"]["quat_wxyz"]);
-            let (pq, pt) = (palm.rotation.quaternion(), palm.translation.vector);
-            record["wrist"] = serde_json::json!({
-                "translation": [pt.x, pt.y, pt.z], "quat_wxyz": [pq.w, pq.i, pq.j, pq.k],
-            });
+            record["wrist"] = moved(&camera.inverse(), &record["wrist"]);
             record
         }),
     );
     let from_camera = dir.path().join("from_camera.jsonl");
-    let out = run(&[
-        "validate",
-        s(&mug()),
-        "--grasps",
-        s(&in_camera),
-        "--tabletop",
-        s(&scene),
-        "--pose",
-        &pose_arg,
-        "--view",
-        "1",
-        "--out",
-        s(&from_camera),
-    ]);
+    let out = judge(&mug(), &in_camera, &scene, &pose_arg, &["--view", "1"], &from_camera);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     for (i, (c, o)) in records(&from_camera).iter().zip(&originals).enumerate() {
-        for key in ["translation", "quat_wxyz"] {
-            for (a, b) in numbers(&c["wrist"][key]).iter().zip(numbers(&o["wrist"][key])) {
-                assert!((a - b).abs() < 1e-9, "grasp {i} from the camera, {key}: {a} vs {b}");
-            }
-        }
+        assert_same_wrist(c, o, &format!("grasp {i} from the camera"));
         let through =
             c["validation"]["reasons"].as_array().unwrap().contains(&Value::from("table"));
         assert_eq!(through, !safe.contains(&(i as u64)), "grasp {i} from the camera");
     }
-    let out = run(&[
-        "validate",
-        s(&mug()),
-        "--grasps",
-        s(&in_camera),
-        "--tabletop",
-        s(&scene),
-        "--pose",
-        &pose_arg,
-        "--view",
-        "5",
-        "--out",
-        s(&dir.path().join("z.jsonl")),
-    ]);
+    let z = dir.path().join("z.jsonl");
+    let out = judge(&mug(), &in_camera, &scene, &pose_arg, &["--view", "5"], &z);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && stderr.contains("has 2 rendered views"), "{stderr}");
 
     // A pose the scene does not have, and a scene of another object.
-    let out = run(&[
-        "validate",
-        s(&mug()),
-        "--grasps",
-        s(&predicted),
-        "--tabletop",
-        s(&scene),
-        "--pose",
-        "99",
-        "--out",
-        s(&dir.path().join("x.jsonl")),
-    ]);
+    let out = judge(&mug(), &predicted, &scene, "99", &[], &dir.path().join("x.jsonl"));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && stderr.contains("--pose 99"), "{stderr}");
     let bottle =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/objects/bottle/object.toml");
-    let out = run(&[
-        "validate",
-        s(&bottle),
-        "--grasps",
-        s(&predicted),
-        "--part",
-        "body",
-        "--tabletop",
-        s(&scene),
-        "--out",
-        s(&dir.path().join("y.jsonl")),
-    ]);
+    let y = dir.path().join("y.jsonl");
+    let out = judge(&bottle, &predicted, &scene, "0", &["--part", "body"], &y);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && stderr.contains("was made for an object"), "{stderr}");
     for name in ["x.jsonl", "y.jsonl", "z.jsonl"] {
