@@ -42,7 +42,7 @@ pub struct Args {
     /// Points per view's cloud (default 10 000).
     #[arg(long)]
     pub points: Option<u32>,
-    /// Render only the this many most probable poses (default: all).
+    /// Render only this many most probable poses (default: all).
     #[arg(long)]
     pub max_poses: Option<usize>,
     /// Find the stable poses (and table-safe grasps) without rendering.
@@ -191,9 +191,7 @@ fn read_grasps(
                     );
                 }
             }
-            let (palm, joints) = record_pose(&spec, record)
-                .map_err(|message| anyhow::anyhow!("{}: {message}", line()))?;
-            Ok(HandPose::new(palm, joints))
+            hand_pose(&spec, record).map_err(|message| anyhow::anyhow!("{}: {message}", line()))
         })
         .collect()
 }
@@ -365,8 +363,7 @@ pub(crate) fn read_scene_pose(
     let q = numbers(&entry["rotation_wxyz"], 4).ok_or_else(|| bad("pose without rotation_wxyz"))?;
     let t = numbers(&entry["translation"], 3).ok_or_else(|| bad("pose without translation"))?;
     let down = numbers(&entry["down_in_object"], 3).unwrap_or_else(|| vec![0.0, 0.0, -1.0]);
-    let quaternion = Quaternion::new(q[0], q[1], q[2], q[3]);
-    if (quaternion.norm() - 1.0).abs() > 1e-6 {
+    if (Quaternion::new(q[0], q[1], q[2], q[3]).norm() - 1.0).abs() > 1e-6 {
         return Err(bad("pose rotation is not a unit quaternion"));
     }
     let clearance_m = summary["config"]["table_clearance_m"].as_f64().unwrap_or(0.0);
@@ -386,16 +383,14 @@ pub(crate) fn read_scene_pose(
                 .ok_or_else(|| bad("view without camera_in_table.translation"))?;
             let q = numbers(&camera["quat_wxyz"], 4)
                 .ok_or_else(|| bad("view without camera_in_table.quat_wxyz"))?;
-            Isometry3::from_parts(
-                Translation3::new(t[0], t[1], t[2]),
-                UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
-            )
+            isometry(&t, &q)
         }
     };
+    let pose = isometry(&t, &q);
     Ok(ScenePose {
         pose: StablePose {
-            rotation: UnitQuaternion::from_quaternion(quaternion),
-            translation: Vector3::new(t[0], t[1], t[2]),
+            rotation: pose.rotation,
+            translation: pose.translation.vector,
             down_in_object: Vector3::new(down[0], down[1], down[2]),
             probability: entry["probability"].as_f64().unwrap_or(0.0),
             drops: entry["drops"].as_u64().unwrap_or(0) as u32,
@@ -406,6 +401,20 @@ pub(crate) fn read_scene_pose(
     })
 }
 
+/// The pose of a translation and a `[w, x, y, z]` quaternion (normalised).
+fn isometry(translation: &[f64], quat_wxyz: &[f64]) -> Isometry3<f64> {
+    let (t, q) = (translation, quat_wxyz);
+    Isometry3::from_parts(
+        Translation3::new(t[0], t[1], t[2]),
+        UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
+    )
+}
+
+/// A record's hand pose, the wrist and joints checked as validation checks them.
+fn hand_pose(spec: &HandSpec, record: &GraspRecord) -> Result<HandPose, String> {
+    record_pose(spec, record).map(|(palm, joints)| HandPose::new(palm, joints))
+}
+
 /// Whether a record's or a scene's object transform is `object`'s.
 fn same_transform(scale: f64, translation: &[f64; 3], object: &PreparedObject) -> bool {
     let ours = &object.transform;
@@ -414,30 +423,25 @@ fn same_transform(scale: f64, translation: &[f64; 3], object: &PreparedObject) -
 }
 
 /// Maps every record's wrist from the frame the grasps are given in (the scene pose's table
-/// frame, or a view's camera frame) into the object's frame (records whose wrist is not a finite
-/// unit quaternion are left as they are: validation refuses them).
-pub(crate) fn to_object_frame(scene: &ScenePose, records: &mut [GraspRecord]) {
+/// frame, or a view's camera frame) into the object's frame. Records whose wrist or joints
+/// validation would refuse are left as they are: validation reports them.
+pub(crate) fn to_object_frame(
+    scene: &ScenePose,
+    hand: &HandModel,
+    records: &mut [GraspRecord],
+) -> anyhow::Result<()> {
+    let spec = HandSpec::from_model(hand)?;
     let to_object = scene.pose.isometry().inverse() * scene.grasps_to_table;
     for record in records {
-        let [w, x, y, z] = record.wrist.quat_wxyz;
-        let quaternion = Quaternion::new(w, x, y, z);
-        let [tx, ty, tz] = record.wrist.translation;
-        if !(quaternion.norm() - 1.0).abs().is_finite()
-            || ![tx, ty, tz].iter().all(|v| v.is_finite())
-        {
-            continue;
-        }
-        let in_table = Isometry3::from_parts(
-            Translation3::new(tx, ty, tz),
-            UnitQuaternion::from_quaternion(quaternion),
-        );
-        let in_object = to_object * in_table;
+        let Ok(given) = hand_pose(&spec, record) else { continue };
+        let in_object = to_object * given.palm_in_object;
         let q = in_object.rotation.quaternion();
+        // One hemisphere for the quaternion (w ≥ 0), as synthesis writes them.
         let sign = if q.w < 0.0 { -1.0 } else { 1.0 };
-        let t = in_object.translation.vector;
-        record.wrist.translation = [t.x, t.y, t.z];
+        record.wrist.translation = in_object.translation.vector.into();
         record.wrist.quat_wxyz = [sign * q.w, sign * q.i, sign * q.j, sign * q.k];
     }
+    Ok(())
 }
 
 /// Refuses (reason `table`) every validated record whose hand goes through the table of the
@@ -450,9 +454,8 @@ pub(crate) fn judge_on_table(
     let spec = HandSpec::from_model(hand)?;
     let mut refused = 0;
     for record in records {
-        let Ok((palm, joints)) = record_pose(&spec, record) else { continue };
+        let Ok(grasp) = hand_pose(&spec, record) else { continue };
         let Some(validation) = record.validation.as_mut() else { continue };
-        let grasp = HandPose::new(palm, joints);
         if !table_safe(hand, &scene.pose, &grasp, scene.clearance_m).safe {
             validation.valid = false;
             validation.reasons.push("table".to_owned());

@@ -84,7 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut records = read_records(&args.grasps)?;
     if let Some(scene) = &scene {
-        super::tabletop::to_object_frame(scene, &mut records);
+        super::tabletop::to_object_frame(scene, &hand, &mut records)?;
     }
     for (line, record) in records.iter_mut().enumerate() {
         if record.part.is_empty() {
